@@ -1,0 +1,1 @@
+"""Data the simulator loads: MJCF exports, reference tables, fitted parameters (see README.md)."""

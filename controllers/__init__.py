@@ -1,0 +1,1 @@
+"""Decision rules mapping observations to stimuli; installed as ``beetle_sim.controllers``."""

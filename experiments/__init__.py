@@ -1,0 +1,1 @@
+"""Protocols, measurements and the ``beetle-sim`` command line; installed as ``beetle_sim.experiments``."""

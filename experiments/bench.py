@@ -1,0 +1,103 @@
+"""``beetle-sim bench``: simulated seconds per wall second, each case beside a baseline, one run.
+
+Cases run interleaved on the same model in one process pinned to one CPU core, ``--repeats``
+times each; the median is reported. ``bare`` steps precomputed gait controls through
+``mujoco.rollout`` (MuJoCo alone, the ceiling); ``walk`` is the gait-driven walk, CPG included.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from beetle_sim.gait import Drive
+from beetle_sim.walker import Walker
+
+BENCH_DRIVE = Drive(forward=0.6, turn=0.2)
+"""A walking, gently turning beetle: all legs stepping, contacts changing."""
+
+
+def register(sub, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser("bench", parents=[common], help="measure simulation speed (real-time factors)")
+    p.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per case and repeat")
+    p.add_argument("--repeats", type=int, default=3, help="repeats per case; the median is reported")
+    p.add_argument("--cpu", type=int, default=None, help="core to pin to (default: the first allowed)")
+    p.set_defaults(run=run)
+
+
+def pin_to_one_core(cpu: int | None) -> int | None:
+    """Restrict this process to one core so the figures are single-core figures."""
+    if not hasattr(os, "sched_setaffinity"):
+        return None
+    allowed = sorted(os.sched_getaffinity(0))
+    chosen = allowed[0] if cpu is None else cpu
+    if chosen not in allowed:
+        raise ValueError(f"--cpu must be one of {allowed}, got {cpu}")
+    os.sched_setaffinity(0, {chosen})
+    return chosen
+
+
+def _time_bare(walker: Walker, start: np.ndarray, control: np.ndarray) -> float:
+    data = mujoco.MjData(walker.model)
+    t0 = time.perf_counter()
+    rollout.rollout(walker.model, data, start[None], control[None])
+    return time.perf_counter() - t0
+
+
+def _time_walk(walker: Walker, seconds: float) -> float:
+    walker.reset(seed=0)
+    t0 = time.perf_counter()
+    walker.walk(seconds, BENCH_DRIVE.forward, BENCH_DRIVE.turn)
+    return time.perf_counter() - t0
+
+
+def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
+    """The benchmark itself; returns real-time factors and per-step times."""
+    walker = Walker()
+    n = round(seconds / walker.dt)
+    walker.reset(seed=0)
+    start = np.empty(walker.state_size)
+    mujoco.mj_getState(walker.model, walker.data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    control = walker.controls(np.full(n, BENCH_DRIVE.forward), np.full(n, BENCH_DRIVE.turn))
+    _time_walk(walker, min(seconds, 1.0))  # warm caches and allocations before timing
+
+    bare, walk = [], []
+    for _ in range(repeats):
+        bare.append(_time_bare(walker, start, control))
+        walk.append(_time_walk(walker, seconds))
+    bare_s, walk_s = statistics.median(bare), statistics.median(walk)
+    return {
+        "bare_rtf": seconds / bare_s,
+        "walk_rtf": seconds / walk_s,
+        "walk_vs_bare": bare_s / walk_s,
+        "bare_step_us": 1e6 * bare_s / n,
+        "walk_step_us": 1e6 * walk_s / n,
+        "timestep_s": walker.dt,
+        "seconds": seconds,
+        "repeats": repeats,
+    }
+
+
+def run(args: argparse.Namespace) -> dict:
+    if not 0.1 <= args.seconds <= 600:
+        raise ValueError(f"--seconds must be in [0.1, 600], got {args.seconds}")
+    if not 1 <= args.repeats <= 100:
+        raise ValueError(f"--repeats must be in [1, 100], got {args.repeats}")
+    cpu = pin_to_one_core(args.cpu)
+    result = run_bench(args.seconds, args.repeats)
+    result.update(
+        {"cpu": cpu, "machine": platform.processor() or platform.machine(), "mujoco": mujoco.__version__}
+    )
+    print(f"bench: {args.seconds:g} simulated s per case, median of {args.repeats}, one core (cpu {cpu})")
+    print(f"{'case':<8}{'sim s / wall s':>16}{'us / step':>12}")
+    print(f"{'bare':<8}{result['bare_rtf']:>16.1f}{result['bare_step_us']:>12.1f}")
+    print(f"{'walk':<8}{result['walk_rtf']:>16.1f}{result['walk_step_us']:>12.1f}")
+    print(f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping")
+    return result

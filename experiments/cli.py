@@ -1,0 +1,43 @@
+"""The ``beetle-sim`` command line. Each subcommand lives in its own module and registers here.
+
+Every subcommand takes ``--json``: its result is then printed as one JSON object on the last
+line of stdout, after the human-readable lines, so scripts can read it with ``tail -n 1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+
+from beetle_sim.experiments import assets_cmd, bench, walk
+
+COMMANDS = (walk, bench, assets_cmd)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="beetle-sim", description=__doc__.splitlines()[0])
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--json", action="store_true", help="print the result as JSON on the last line")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in COMMANDS:
+        module.register(sub, common)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run: Callable[[argparse.Namespace], dict] = args.run
+    try:
+        result = run(args)
+    except ValueError as err:  # bad input: a clear message, no traceback
+        parser.exit(2, f"beetle-sim {args.command}: error: {err}\n")
+    if args.json:
+        sys.stdout.write(json.dumps(result, sort_keys=True) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,53 @@
+"""The ``beetle-sim`` command line: JSON last line, files written, clear errors."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+from beetle_sim.experiments.cli import main
+
+EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
+
+
+def _last_json(stdout: str) -> dict:
+    return json.loads(stdout.strip().splitlines()[-1])
+
+
+def test_walk_writes_trajectory_and_plot(tmp_path):
+    out = tmp_path / "walk"
+    done = subprocess.run(
+        [*EXE, "walk", "--seconds", "3", "--seed", "2", "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    result = _last_json(done.stdout)
+    assert {"mean_speed_mm_s", "heading_drift_deg_per_s", "distance_mm"} <= set(result)
+    assert "walked" in done.stdout and "mm/s" in done.stdout
+    rows = list(csv.DictReader((out / "trajectory.csv").open()))
+    assert list(rows[0]) == ["time_s", "x_mm", "y_mm", "heading_deg", "speed_mm_s"]
+    assert len(rows) == 300  # 100 Hz, the motion-capture rate
+    assert float(rows[-1]["time_s"]) == pytest.approx(3.0)
+    assert (out / "path.png").stat().st_size > 10_000
+
+
+def test_walk_rejects_out_of_range_drive(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        main(["walk", "--forward", "3", "--out", str(tmp_path)])
+    assert err.value.code == 2
+    assert "Drive.forward must be in [-1.0, 1.0], got 3.0" in capsys.readouterr().err
+
+
+def test_bench_reports_real_time_factors(capsys):
+    main(["bench", "--seconds", "0.5", "--repeats", "1", "--json"])
+    result = _last_json(capsys.readouterr().out)
+    assert result["bare_rtf"] > 0 and result["walk_rtf"] > 0
+    assert result["walk_vs_bare"] == pytest.approx(result["walk_rtf"] / result["bare_rtf"])
+
+
+def test_build_assets_writes_the_exports(tmp_path, capsys):
+    main(["build-assets", "--out", str(tmp_path), "--json"])
+    result = _last_json(capsys.readouterr().out)
+    assert sorted(p.rsplit("/", 1)[-1] for p in result["written"]) == ["beetle.xml", "scene.xml"]

@@ -1,0 +1,132 @@
+"""The gait-driven body: stands, walks straight, turns by sign, deterministic, converged, stable."""
+
+import hashlib
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+from mujoco import rollout
+
+from beetle_sim.body import SimOptions
+from beetle_sim.gait import CPG, Drive, GaitParams
+from beetle_sim.walker import Walker, summarize
+
+STRAIGHT = Drive(forward=0.6, turn=0.0)
+
+
+def _digest(pose) -> str:
+    stacked = np.stack([pose.time_s, pose.x_mm, pose.y_mm, pose.z_mm, pose.heading_rad])
+    return hashlib.sha256(stacked.tobytes()).hexdigest()
+
+
+def test_stands_still_with_zero_drive(walker):
+    walker.reset()
+    pose = walker.walk(2.0, 0.0, 0.0)
+    assert 3.0 < pose.z_mm.min() and pose.z_mm.max() < 4.5
+    assert np.hypot(pose.x_mm[-1], pose.y_mm[-1]) < 0.5
+    assert abs(np.degrees(pose.heading_rad[-1])) < 0.5
+
+
+def test_walks_straight_at_a_beetles_speed(walker):
+    walker.reset(seed=0)
+    stats = summarize(walker.walk(10.0, STRAIGHT.forward, STRAIGHT.turn))
+    assert 10.0 <= stats["mean_speed_mm_s"] <= 40.0
+    assert abs(stats["heading_drift_deg_per_s"]) < 1.0
+    assert stats["net_displacement_mm"] > 0.9 * stats["mean_speed_mm_s"] * 10.0 * 0.9
+    assert stats["min_height_mm"] > 3.0
+
+
+@pytest.mark.parametrize(("turn", "sign"), [(0.5, 1.0), (-0.5, -1.0)])
+def test_turns_left_for_positive_drive_and_right_for_negative(walker, turn, sign):
+    walker.reset(seed=0)
+    stats = summarize(walker.walk(5.0, 0.4, turn))
+    assert sign * stats["heading_drift_deg_per_s"] > 30.0
+
+
+def test_drive_spans_the_required_speed_and_turn_range(walker):
+    speeds = []
+    for forward in (0.25, 1.0):
+        walker.reset(seed=0)
+        speeds.append(summarize(walker.walk(5.0, forward, 0.0))["mean_speed_mm_s"])
+    assert speeds[0] <= 5.0 and speeds[1] >= 70.0
+    for turn in (1.0, -1.0):
+        walker.reset(seed=0)
+        rate = summarize(walker.walk(5.0, 0.0, turn))["heading_drift_deg_per_s"]
+        assert np.sign(rate) == np.sign(turn) and abs(rate) >= 120.0
+
+
+def test_same_seed_same_trajectory_and_seeds_differ(walker):
+    digests = []
+    for seed in (7, 7, 8):
+        walker.reset(seed=seed)
+        digests.append(_digest(walker.walk(2.0, 0.6, 0.2)))
+    assert digests[0] == digests[1]
+    assert digests[0] != digests[2]
+
+
+def test_same_seed_same_trajectory_across_processes(walker):
+    code = (
+        "import hashlib, numpy as np\n"
+        "from beetle_sim.walker import Walker\n"
+        "w = Walker(); w.reset(seed=7); p = w.walk(2.0, 0.6, 0.2)\n"
+        "s = np.stack([p.time_s, p.x_mm, p.y_mm, p.z_mm, p.heading_rad])\n"
+        "print(hashlib.sha256(s.tobytes()).hexdigest())\n"
+    )
+    other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    walker.reset(seed=7)
+    assert other.stdout.strip() == _digest(walker.walk(2.0, 0.6, 0.2))
+
+
+@pytest.mark.parametrize("held_steps", [1, 10])
+@pytest.mark.parametrize("seed", range(4))
+def test_no_warnings_after_two_seconds_of_random_controls(walker, seed, held_steps):
+    """Uniform random joint targets over the full ranges, new every step or every 20 ms."""
+    model = walker.model
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
+    rng = np.random.default_rng(seed)
+    low, high = model.actuator_ctrlrange.T
+    n = int(2.0 / model.opt.timestep)
+    control = np.repeat(rng.uniform(low, high, (n // held_steps, model.nu)), held_steps, axis=0)
+    start = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(model, data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    states, _ = rollout.rollout(model, data, start[None], control[None])
+    assert np.all(np.isfinite(states))
+    assert int(data.warning.number.sum()) == 0
+
+
+def test_timestep_is_converged():
+    """Over 30 s with a constant turn drive, dt and dt/2 agree within 10 % (speed, turn rate)."""
+    chosen = SimOptions()
+    results = []
+    for dt in (chosen.timestep_s, chosen.timestep_s / 2):
+        walker = Walker(options=SimOptions(timestep_s=dt))
+        walker.reset(seed=1)
+        results.append(summarize(walker.walk(30.0, 0.6, 0.3)))
+    for key in ("mean_speed_mm_s", "heading_drift_deg_per_s"):
+        coarse, fine = results[0][key], results[1][key]
+        assert abs(coarse - fine) <= 0.10 * abs(fine), (key, coarse, fine)
+
+
+def test_cpg_locks_into_a_tripod_from_perturbed_phases():
+    cpg = CPG(Walker().anatomy, GaitParams())
+    cpg.reset(np.random.default_rng(3))
+    assert cpg.lock_error() > 0.1
+    cpg.advance(np.full(500, 0.6), np.zeros(500), 0.002)
+    assert cpg.lock_error() < 1e-6
+
+
+@pytest.mark.parametrize(
+    ("build", "field"),
+    [
+        (lambda: Drive(forward=1.5), "Drive.forward"),
+        (lambda: Drive(turn=float("nan")), "Drive.turn"),
+        (lambda: GaitParams(duty_factor=0.95), "GaitParams.duty_factor"),
+        (lambda: GaitParams(max_stride_hz=0.0), "GaitParams.max_stride_hz"),
+    ],
+)
+def test_bad_drive_and_gait_values_raise(build, field):
+    with pytest.raises(ValueError, match=field):
+        build()
