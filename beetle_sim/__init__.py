@@ -1,13 +1,17 @@
 """beetle-sim: a MuJoCo simulator of the cyborg darkling beetle *Zophobas morio*.
 
 Layers, each importing only those before it: body model (``anatomy``, ``body``,
-``kinematics``) -> gait (``gait``, ``walker``) -> tasks (``beetle_sim.envs``) -> controllers
+``kinematics``) -> gait (``gait``, ``walker``) -> stimulus response (``stimuli``, ``response``,
+``drive_map``, ``beetle``, fitted by ``fit`` to Table S1) -> tasks (``beetle_sim.envs``) -> controllers
 (``beetle_sim.controllers``) -> experiments (``beetle_sim.experiments``).
 """
 
 from beetle_sim.anatomy import Anatomy, LegGeometry, Payload
+from beetle_sim.beetle import Beetle, Motion
 from beetle_sim.body import Arena, SimOptions, build_beetle_spec, build_scene_spec
 from beetle_sim.gait import CPG, Drive, GaitParams
+from beetle_sim.response import BeetleTraits, ResponseParams, SessionState, draw_traits, load_response_params
+from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus, Side
 from beetle_sim.walker import Pose, Walker, summarize
 
 __version__ = "0.1.0"
@@ -15,16 +19,26 @@ __version__ = "0.1.0"
 __all__ = [
     "CPG",
     "Anatomy",
+    "AntennaStimulus",
     "Arena",
+    "Beetle",
+    "BeetleTraits",
     "Drive",
+    "ElytraStimulus",
     "GaitParams",
     "LegGeometry",
+    "Motion",
     "Payload",
     "Pose",
+    "ResponseParams",
+    "SessionState",
+    "Side",
     "SimOptions",
     "Walker",
     "__version__",
     "build_beetle_spec",
     "build_scene_spec",
+    "draw_traits",
+    "load_response_params",
     "summarize",
 ]

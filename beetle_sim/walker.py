@@ -62,9 +62,16 @@ class Walker:
         self.state_size = mujoco.mj_stateSize(self.model, _STATE)
         self.reset()
 
-    def reset(self, seed: int | None = None) -> None:
-        """Stand still at the spawn point; a seed perturbs the oscillators' starting phases."""
+    def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0) -> None:
+        """Stand still in the neutral stance; a seed perturbs the oscillators' starting phases.
+
+        ``xy_mm`` (default: the arena's spawn point) and ``heading_rad`` place the thorax.
+        """
         mujoco.mj_resetDataKeyframe(self.model, self.data, self._stand)
+        adr = self.model.joint("root").qposadr[0]
+        if xy_mm is not None:
+            self.data.qpos[adr : adr + 2] = xy_mm
+        self.data.qpos[adr + 3 : adr + 7] = [math.cos(heading_rad / 2), 0.0, 0.0, math.sin(heading_rad / 2)]
         mujoco.mj_forward(self.model, self.data)
         self.cpg.reset(None if seed is None else np.random.default_rng(seed))
         self.unstable = False

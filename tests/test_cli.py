@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import pytest
+
 from beetle_sim.experiments.cli import main
 
 EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]

@@ -1,0 +1,328 @@
+"""Fit the response model to Table S1 and the response figures (``beetle-sim fit``).
+
+Likelihood (simulated method of moments): the response model is simulated on the
+characterisation protocol (``beetle_sim.characterization``) at the level of commanded motion,
+for many Monte-Carlo beetles with fixed random numbers; each Table S1 cell's trimmed mean and
+SD are compared with the paper's under their Gaussian sampling distributions,
+``mean ~ N(m, s²/n)`` and ``sd ~ N(s, s²/(2(n-1)))``, with n = 859/8 stimuli per cell (the
+per-cell counts are not published). The negative log-likelihood, summed over the 8 cells, is
+minimised over the six turning parameters (saturated yaw rate at 10 Hz and its slope per Hz, and
+the gain's log-SD, per antenna) with Nelder-Mead.
+
+Figure-level facts enter in closed form: the rise time constant from Fig. 1D/S2 (95 % of the
+saturated level ~100 ms after onset, given the assumed latency), and the elytra gain from Fig. 1F
+(mean forward-speed increase ~40 mm/s in the protocol's speed window).
+
+What a Table S1 cell's angle includes, in the emulation as in the physics: the contralateral
+response over the turn window, the beetle's own heading wander over it (an Ornstein-Uhlenbeck
+yaw rate, integrated exactly), beetle and stimulus gain variability, and the session's
+attenuation as the protocol's stimuli accumulate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from beetle_sim.characterization import FREQUENCY_BINS_HZ, CharacterizationProtocol, frequency_bin
+from beetle_sim.reference import TABLE_S1_STIMULI, load_table_s1
+from beetle_sim.response import (
+    ResponseParams,
+    SessionState,
+    draw_traits,
+    graded_rate,
+    train_response,
+    train_response_integral,
+)
+from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus
+
+ELYTRA_SPEED_GAIN_MM_S = 40.0
+"""Fig. 1F / 3.1: elytra stimulation raises forward speed "~40 mm/s averagely"."""
+
+
+def ou_integral_sd(window_s: float, tau_s: float) -> float:
+    """SD of ∫₀^W x dt for a unit-variance Ornstein-Uhlenbeck process x with time constant τ."""
+    r = window_s / tau_s
+    return tau_s * math.sqrt(2.0 * (r - 1.0 + math.exp(-r)))
+
+
+@dataclass
+class _Emulation:
+    """Per-stimulus quantities of the emulated protocol that the fitted parameters do not change."""
+
+    side: np.ndarray  # 0 left antenna, 1 right
+    frequency: np.ndarray
+    bin: np.ndarray
+    attenuation: np.ndarray
+    z_beetle: np.ndarray
+    z_stimulus: np.ndarray
+    wander_deg: np.ndarray  # heading wander over the turn window, deg (already scaled)
+    elytra_attenuation: np.ndarray
+    z_realisation: np.ndarray  # standard normals for the body's scatter about its realisation curve
+
+
+def _emulate(
+    params: ResponseParams, protocol: CharacterizationProtocol, beetles: int, seed: int
+) -> _Emulation:
+    rng = np.random.default_rng([seed, 0xF17])
+    side, freq, att, zb, wander = [], [], [], [], []
+    elytra_att = []
+    wander_sd = ou_integral_sd(protocol.turn_window_s, params.wander_tau_s)
+    for b in range(beetles):
+        traits = draw_traits(params, 100_000 + b, population_seed=seed)
+        z_sides = rng.standard_normal(2)
+        session = SessionState()
+        clock = protocol.settle_s
+        for stim in protocol.schedule(rng):
+            m = session.register(stim, clock, params, traits)
+            if isinstance(stim, AntennaStimulus):
+                k = 0 if stim.side.value == "left" else 1
+                side.append(k)
+                freq.append(stim.frequency_hz)
+                att.append(m)
+                zb.append(z_sides[k])
+                wander.append(traits.wander_yaw_sd_deg_s * wander_sd)
+            elif isinstance(stim, ElytraStimulus):
+                elytra_att.append(m)
+            clock += protocol.interval_s
+    n = len(side)
+    return _Emulation(
+        side=np.array(side),
+        frequency=np.array(freq),
+        bin=np.array([frequency_bin(f) for f in freq]),
+        attenuation=np.array(att),
+        z_beetle=np.array(zb),
+        z_stimulus=rng.standard_normal(n),
+        wander_deg=np.array(wander) * rng.standard_normal(n),
+        elytra_attenuation=np.array(elytra_att),
+        z_realisation=rng.standard_normal(n),
+    )
+
+
+def emulated_angles(
+    params: ResponseParams,
+    emu: _Emulation,
+    protocol: CharacterizationProtocol,
+    realisation: dict | None = None,
+) -> np.ndarray:
+    """Signed turning angles (deg) for the emulated stimuli: commanded, then passed through the
+    body's realisation curve (``measure_realisation``; identity at the model level)."""
+    integral = train_response_integral(
+        protocol.turn_window_s, params.latency_s, params.rise_tau_s, 0.4, params.decay_tau_s
+    )
+    sd = np.array(params.gain_log_sd)[emu.side]
+    a = params.inter_beetle_fraction
+    gain = np.exp(math.sqrt(a) * sd * emu.z_beetle - 0.5 * a * sd**2) * np.exp(
+        math.sqrt(1 - a) * sd * emu.z_stimulus - 0.5 * (1 - a) * sd**2
+    )
+    sign = np.where(emu.side == 1, 1.0, -1.0)
+    saturated = np.where(
+        emu.side == 0,
+        graded_rate(params.yaw_rate_knots_hz, params.yaw_rate_deg_s[0], emu.frequency),
+        graded_rate(params.yaw_rate_knots_hz, params.yaw_rate_deg_s[1], emu.frequency),
+    )
+    saturated = np.maximum(saturated, 0.0)
+    commanded = sign * saturated * gain * emu.attenuation * integral + emu.wander_deg
+    if realisation is None:
+        return commanded
+    return realise(commanded, realisation) + realisation["residual_sd_deg"] * emu.z_realisation
+
+
+def cell_stats(side: np.ndarray, bins: np.ndarray, angles: np.ndarray, outlier_sd: float) -> np.ndarray:
+    """(8, 2) trimmed mean and SD per (antenna, bin), left bins first."""
+    out = np.empty((8, 2))
+    for s in (0, 1):
+        for k in range(len(FREQUENCY_BINS_HZ)):
+            v = angles[(side == s) & (bins == k)]
+            m, sd = v.mean(), v.std(ddof=1)
+            kept = v[np.abs(v - m) <= outlier_sd * sd]
+            out[4 * s + k] = kept.mean(), kept.std(ddof=1)
+    return out
+
+
+def _observed() -> np.ndarray:
+    rows = load_table_s1()
+    return np.array([[r["mean_deg"], r["sd_deg"]] for r in rows])  # sorted left then right, by bin
+
+
+def _with_vector(params: ResponseParams, x: np.ndarray) -> ResponseParams:
+    """Knot rates as a first value plus non-negative increments (monotone), then the log-SDs."""
+    n = len(params.yaw_rate_knots_hz)
+    rates = []
+    for side in (0, 1):
+        v = x[side * n : (side + 1) * n]
+        rates.append(tuple(float(r) for r in np.cumsum(np.concatenate([[abs(v[0])], np.abs(v[1:])]))))
+    return replace(
+        params,
+        yaw_rate_deg_s=(rates[0], rates[1]),
+        gain_log_sd=(float(abs(x[2 * n])), float(abs(x[2 * n + 1]))),
+    )
+
+
+def _to_vector(params: ResponseParams) -> np.ndarray:
+    parts = []
+    for rates in params.yaw_rate_deg_s:
+        parts.append(np.concatenate([[rates[0]], np.diff(rates)]))
+    return np.concatenate([*parts, params.gain_log_sd])
+
+
+def fit_response(
+    params: ResponseParams | None = None,
+    protocol: CharacterizationProtocol | None = None,
+    beetles: int = 400,
+    seed: int = 0,
+    realisation: dict | None = None,
+    elytra_realisation: float = 1.0,
+) -> tuple[ResponseParams, dict]:
+    """Fit the response parameters; return them and a report with each cell beside the paper's.
+
+    ``realisation`` is the body's curve from commanded to physics turning angle and
+    ``elytra_realisation`` its ratio for the elytra speed gain (``measure_realisation``); with
+    them the fit targets what the physics shows.
+    """
+    params = params or ResponseParams()
+    protocol = protocol or CharacterizationProtocol()
+    rise_tau = (params.rise_time_s - params.latency_s) / math.log(20.0)
+    params = replace(params, rise_tau_s=rise_tau)
+    emu = _emulate(params, protocol, beetles, seed)
+    observed = _observed()
+    n_cell = TABLE_S1_STIMULI / 8
+    se = np.stack([observed[:, 1] / math.sqrt(n_cell), observed[:, 1] / math.sqrt(2 * (n_cell - 1))], axis=1)
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        trial = _with_vector(params, x)
+        angles = emulated_angles(trial, emu, protocol, realisation)
+        stats = cell_stats(emu.side, emu.bin, angles, protocol.outlier_sd)
+        return ((stats - observed) / se).ravel()
+
+    # The negative log-likelihood is half the sum of squared standardised residuals.
+    result = least_squares(residuals, _to_vector(params), diff_step=1e-3, x_scale="jac")
+    fitted = _with_vector(params, result.x)
+
+    # Elytra gain: the protocol's mean speed gain equals Fig. 1F's ~40 mm/s.
+    t = np.linspace(0.0, protocol.speed_window_s, 2001)
+    shape = train_response(
+        t, fitted.latency_s, fitted.elytra_rise_tau_s, 0.2, fitted.elytra_decay_tau_s
+    ).mean()
+    elytra_gain = ELYTRA_SPEED_GAIN_MM_S / (shape * float(emu.elytra_attenuation.mean()) * elytra_realisation)
+    fitted = replace(fitted, elytra_gain_mm_s=float(elytra_gain))
+
+    stats = cell_stats(
+        emu.side, emu.bin, emulated_angles(fitted, emu, protocol, realisation), protocol.outlier_sd
+    )
+    cells = []
+    for k, row in enumerate(load_table_s1()):
+        cells.append(
+            {
+                "side": row["side"],
+                "freq_low_hz": row["freq_low_hz"],
+                "freq_high_hz": row["freq_high_hz"],
+                "paper_mean_deg": row["mean_deg"],
+                "fit_mean_deg": float(stats[k, 0]),
+                "paper_sd_deg": row["sd_deg"],
+                "fit_sd_deg": float(stats[k, 1]),
+            }
+        )
+    report = {
+        "negative_log_likelihood": 0.5 * float(np.sum(result.fun**2)),
+        "converged": bool(result.success),
+        "evaluations": int(result.nfev),
+        "monte_carlo_beetles": beetles,
+        "monte_carlo_stimuli": len(emu.side),
+        "seed": seed,
+        "realisation": realisation,
+        "elytra_realisation": elytra_realisation,
+        "cells": cells,
+        "rise_tau_s": rise_tau,
+        "elytra_gain_mm_s": float(elytra_gain),
+        "elytra_mean_attenuation": float(emu.elytra_attenuation.mean()),
+        "antenna_mean_attenuation": float(emu.attenuation.mean()),
+    }
+    return fitted, report
+
+
+def fitted_values(params: ResponseParams) -> dict:
+    """The fitted fields, as stored in ``assets/response_fit.json``."""
+    return {
+        "yaw_rate_deg_s": [list(r) for r in params.yaw_rate_deg_s],
+        "gain_log_sd": list(params.gain_log_sd),
+        "elytra_gain_mm_s": params.elytra_gain_mm_s,
+        "rise_tau_s": params.rise_tau_s,
+    }
+
+
+FIT_POPULATION_SEED = 7919
+"""Population of the physics stage's beetles: distinct from the characterisation's (seed 0)."""
+
+
+def realise(commanded: np.ndarray, curve: dict) -> np.ndarray:
+    """The body's mean turning angle for a commanded one: an odd cubic in the command."""
+    a, b, c = curve["coefficients"]
+    x = np.asarray(commanded, dtype=float)
+    return a * x + b * x * np.abs(x) + c * x**3
+
+
+def measure_realisation(
+    params: ResponseParams,
+    drive_map,
+    protocol: CharacterizationProtocol,
+    beetles: int,
+    seed: int,
+    workers: int = 1,
+) -> tuple[dict, float, dict]:
+    """How the physics realises commanded responses, on fit-only beetles.
+
+    Turning: E[physics angle | commanded angle] as an odd cubic, least squares over every
+    stimulus of both antennae (the body is mirror-symmetric), plus the residual scatter. Large
+    commands realise less (the body saturates), so a curve, not one ratio. Elytra: the ratio of
+    mean physics to mean commanded speed gain.
+    """
+    from beetle_sim.beetle import Beetle
+    from beetle_sim.characterization import run_characterization
+
+    beetle = Beetle(population_seed=FIT_POPULATION_SEED, params=params, drive_map=drive_map)
+    run = run_characterization(replace(protocol, beetles=beetles), beetle, FIT_POPULATION_SEED, seed, workers)
+    physics, commanded = np.array(run.angle_deg), np.array(run.commanded_angle_deg)
+    design = np.stack([commanded, commanded * np.abs(commanded), commanded**3], axis=1)
+    coefficients, *_ = np.linalg.lstsq(design, physics, rcond=None)
+    curve = {"coefficients": [float(c) for c in coefficients]}
+    curve["residual_sd_deg"] = float(np.std(physics - realise(commanded, curve), ddof=3))
+    elytra = float(np.mean(run.elytra_gain_mm_s) / np.mean(run.commanded_elytra_gain_mm_s))
+    return curve, elytra, {"beetles": beetles, "stimuli": len(physics), "simulated_s": run.simulated_s}
+
+
+def fit_with_physics(
+    drive_map,
+    params: ResponseParams | None = None,
+    protocol: CharacterizationProtocol | None = None,
+    beetles: int = 400,
+    physics_beetles: int = 48,
+    seed: int = 0,
+    workers: int = 1,
+    rounds: int = 2,
+) -> tuple[ResponseParams, dict]:
+    """Fit at the model level, then ``rounds`` times: measure the body's realisation on the
+    physics with the current parameters and refit, so that the physics, not the command, matches
+    Table S1 and Fig. 1F. Realisation depends on the gains (large turns saturate the body), hence
+    the fixed-point rounds."""
+    protocol = protocol or CharacterizationProtocol()
+    fitted, report = fit_response(params, protocol, beetles, seed)
+    history = [{"negative_log_likelihood": report["negative_log_likelihood"], "realisation": None}]
+    for _ in range(rounds):
+        realisation, elytra, physics = measure_realisation(
+            fitted, drive_map, protocol, physics_beetles, seed, workers
+        )
+        fitted, report = fit_response(params, protocol, beetles, seed, realisation, elytra)
+        history.append(
+            {
+                "negative_log_likelihood": report["negative_log_likelihood"],
+                "realisation": realisation,
+                "elytra_realisation": elytra,
+            }
+        )
+    report["physics_stage"] = {**physics, "population_seed": FIT_POPULATION_SEED, "rounds": rounds}
+    report["history"] = history
+    return fitted, report

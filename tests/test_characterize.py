@@ -1,0 +1,133 @@
+"""Closing the loop: Table S1 simulated from physics trajectories, and the fit/calibrate commands."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from beetle_sim.drive_map import load_drive_map
+from beetle_sim.experiments.cli import main
+from beetle_sim.model_files import assets_dir
+from beetle_sim.reference import load_table_s1
+from beetle_sim.response import load_response_params
+
+EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
+
+
+def _last_json(text: str) -> dict:
+    return json.loads(text.strip().splitlines()[-1])
+
+
+def test_small_characterisation_writes_the_table_and_figures(tmp_path, capsys):
+    out = tmp_path / "char"
+    main(
+        [
+            "characterize",
+            "--beetles",
+            "2",
+            "--stimuli",
+            "24",
+            "--elytra-stimuli",
+            "4",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--json",
+        ]
+    )
+    result = _last_json(capsys.readouterr().out)
+    rows = result["table_s1"]
+    assert [(r["side"], r["freq_low_hz"], r["freq_high_hz"]) for r in rows] == [
+        (r["side"], r["freq_low_hz"], r["freq_high_hz"]) for r in load_table_s1()
+    ]
+    assert sum(r["n"] for r in rows) <= 48
+    assert all(set(r) == {"side", "freq_low_hz", "freq_high_hz", "mean_deg", "sd_deg", "n"} for r in rows)
+    left = [r["mean_deg"] for r in rows if r["side"] == "left" and r["n"] > 1]
+    right = [r["mean_deg"] for r in rows if r["side"] == "right" and r["n"] > 1]
+    assert max(left) < 0 < min(right)  # contralateral turns
+    assert result["elytra_speed_gain_mm_s"] > 10
+    for name in (
+        "stimuli.csv",
+        "table_s1.csv",
+        "summary.json",
+        "fig1d_angular_speed.png",
+        "fig1e_turning_angle.png",
+        "fig1f_forward_speed.png",
+    ):
+        assert (out / name).stat().st_size > 0
+
+
+def test_characterisation_is_the_same_with_parallel_workers(tmp_path, capsys):
+    results = []
+    for workers in ("1", "2"):
+        main(
+            [
+                "characterize",
+                "--beetles",
+                "2",
+                "--stimuli",
+                "6",
+                "--elytra-stimuli",
+                "1",
+                "--workers",
+                workers,
+                "--out",
+                str(tmp_path / workers),
+                "--json",
+            ]
+        )
+        results.append(_last_json(capsys.readouterr().out)["table_s1"])
+    assert results[0] == results[1]
+
+
+@pytest.mark.slow
+def test_full_characterisation_reproduces_table_s1(tmp_path):
+    """Issue 3's acceptance: defaults, physics trajectories, Table S1 within tolerance."""
+    done = subprocess.run(
+        [*EXE, "characterize", "--out", str(tmp_path), "--json"], capture_output=True, text=True, check=True
+    )
+    result = _last_json(done.stdout)
+    for sim, paper in zip(result["table_s1"], load_table_s1(), strict=True):
+        assert abs(sim["mean_deg"] - paper["mean_deg"]) <= 2.5, (sim, paper)
+        assert abs(sim["sd_deg"] - paper["sd_deg"]) <= 0.35 * paper["sd_deg"], (sim, paper)
+    for side in ("left", "right"):
+        means = [abs(r["mean_deg"]) for r in result["table_s1"] if r["side"] == side]
+        assert means == sorted(means)
+    assert 30.0 <= result["elytra_speed_gain_mm_s"] <= 50.0
+    assert result["wall_s"] < 600
+
+
+def test_committed_fit_matches_table_s1_at_the_model_level():
+    report = json.loads((assets_dir() / "response_fit.json").read_text())["report"]
+    for cell in report["cells"]:
+        assert abs(cell["fit_mean_deg"] - cell["paper_mean_deg"]) <= 2.0
+        assert abs(cell["fit_sd_deg"] - cell["paper_sd_deg"]) <= 0.25 * cell["paper_sd_deg"]
+    load_response_params()  # and it loads
+
+
+def test_calibrate_regenerates_a_usable_drive_map(tmp_path, capsys):
+    out = tmp_path / "drive_map.json"
+    main(["calibrate", "--grid-step", "0.5", "--held-out", "2", "--out", str(out), "--json"])
+    report = _last_json(capsys.readouterr().out)["report"]
+    assert report["training_rollouts"] == 9
+    assert np.isfinite(report["held_out_yaw_rmse_deg_s"])
+    drive = load_drive_map(out)
+    forward, turn = drive(np.array([0.0, 20.0]), np.array([0.0, 0.0]))
+    assert abs(forward[0]) < 1e-12 and abs(turn[0]) < 1e-12  # no drive at rest, to rounding
+    assert forward[1] > 0.0
+
+
+def test_fit_regenerates_its_file_and_reports_each_cell(tmp_path, capsys):
+    out = tmp_path / "response_fit.json"
+    main(["fit", "--beetles", "40", "--physics-beetles", "1", "--workers", "1", "--out", str(out), "--json"])
+    result = _last_json(capsys.readouterr().out)
+    assert len(result["report"]["cells"]) == 8
+    assert {"paper_mean_deg", "fit_mean_deg", "paper_sd_deg", "fit_sd_deg"} <= set(
+        result["report"]["cells"][0]
+    )
+    assert load_response_params(out).yaw_rate_deg_s == tuple(
+        tuple(r) for r in result["fitted"]["yaw_rate_deg_s"]
+    )
