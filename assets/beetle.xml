@@ -7,6 +7,10 @@
 
   <statistic meansize="5" extent="30"/>
 
+  <visual>
+    <quality offsamples="0" numslices="8" numstacks="4"/>
+  </visual>
+
   <worldbody>
     <body name="thorax">
       <joint name="root" type="free"/>

@@ -9,10 +9,14 @@
 
   <statistic meansize="5" extent="30"/>
 
+  <visual>
+    <quality offsamples="0" numslices="8" numstacks="4"/>
+  </visual>
+
   <worldbody>
     <geom name="floor" size="600 300 10" type="plane" conaffinity="2" rgba="0.93 0.93 0.9 1"/>
     <geom name="sheet" size="600 300 10" pos="0 0 -10.01" type="box" contype="0" conaffinity="0" rgba="0.97 0.97 0.95 1"/>
-    <camera name="top_down" pos="0 0 1400" fovy="50"/>
+    <camera name="top_down" pos="0 0 1400" fovy="38"/>
     <light name="top" pos="0 0 1500" type="directional"/>
     <body name="thorax" pos="0 0 4">
       <joint name="root" type="free"/>

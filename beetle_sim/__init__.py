@@ -6,6 +6,14 @@ Layers, each importing only those before it: body model (``anatomy``, ``body``,
 (``beetle_sim.controllers``) -> experiments (``beetle_sim.experiments``).
 """
 
+import os
+
+# Headless by default: mujoco picks its GL backend when first imported, so this comes first.
+# A display-backed choice (MUJOCO_GL=glfw) set by the user is kept.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium
+
 from beetle_sim.anatomy import Anatomy, LegGeometry, Payload
 from beetle_sim.beetle import Beetle, Motion
 from beetle_sim.body import Arena, SimOptions, build_beetle_spec, build_scene_spec
@@ -15,6 +23,9 @@ from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus, Side
 from beetle_sim.walker import Pose, Walker, summarize
 
 __version__ = "0.1.0"
+
+# Registered by name only: the task layer is imported when an env is made, not here.
+gymnasium.register(id="BeetleSim/SinePath-v0", entry_point="beetle_sim.envs.sine_path:SinePathEnv")
 
 __all__ = [
     "CPG",

@@ -60,6 +60,8 @@ class Walker:
         self._quat = slice(self._pos.stop, self._pos.stop + 4)
         self._stand = self.model.key("stand").id
         self.state_size = mujoco.mj_stateSize(self.model, _STATE)
+        self.on_states = None
+        """Optional callback given each chunk's physics states (n, nstate), e.g. for video."""
         self.reset()
 
     def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0) -> None:
@@ -105,6 +107,8 @@ class Walker:
         mujoco.mj_forward(self.model, self.data)
         if not np.all(np.isfinite(states[-1])):
             self.unstable = True
+        if self.on_states is not None:
+            self.on_states(states)
         return states
 
     def advance(self, forward, turn) -> Pose:

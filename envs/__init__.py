@@ -1,5 +1,10 @@
-"""Tasks built on the beetle (arena, path, observation, reward); installed as ``beetle_sim.envs``.
+"""Tasks built on the beetle; installed as ``beetle_sim.envs``.
 
-The sine-path navigation task lands with issue 4; this package exists now so the import
-namespace is fixed from the start.
+``BeetleSim/SinePath-v0`` (``sine_path.SinePathEnv``) is registered when ``beetle_sim`` is
+imported: ``gymnasium.make("BeetleSim/SinePath-v0", t_update=1.0, action_type="discrete")``.
 """
+
+from beetle_sim.envs.path import Path
+from beetle_sim.envs.sine_path import OBSERVATION, RewardWeights, SinePathEnv
+
+__all__ = ["OBSERVATION", "Path", "RewardWeights", "SinePathEnv"]

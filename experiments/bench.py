@@ -2,7 +2,9 @@
 
 Cases run interleaved on the same model in one process pinned to one CPU core, ``--repeats``
 times each; the median is reported. ``bare`` steps precomputed gait controls through
-``mujoco.rollout`` (MuJoCo alone, the ceiling); ``walk`` is the gait-driven walk, CPG included.
+``mujoco.rollout`` (MuJoCo alone, the ceiling); ``walk`` is the gait-driven walk, CPG included;
+``env`` is ``BeetleSim/SinePath-v0`` at t_update 1 s under seeded random actions (response
+model, drive map, motion capture, observation and reward included; resets too).
 """
 
 from __future__ import annotations
@@ -58,8 +60,27 @@ def _time_walk(walker: Walker, seconds: float) -> float:
     return time.perf_counter() - t0
 
 
+def _time_env(env, seconds: float) -> tuple[float, int, float]:
+    """Step the sine-path env with seeded random actions for ``seconds`` of simulated time
+    (resetting as episodes end); return wall time, env steps and simulated seconds."""
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    simulated, steps = 0.0, 0
+    t0 = time.perf_counter()
+    while simulated < seconds:
+        before = env.unwrapped._trial.time_s
+        _, _, terminated, truncated, info = env.step(int(rng.integers(env.action_space.n)))
+        simulated += info["time_s"] - before
+        steps += 1
+        if terminated or truncated:
+            env.reset(seed=steps)
+    return time.perf_counter() - t0, steps, simulated
+
+
 def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
     """The benchmark itself; returns real-time factors and per-step times."""
+    from beetle_sim.envs.sine_path import SinePathEnv
+
     walker = Walker()
     n = round(seconds / walker.dt)
     walker.reset(seed=0)
@@ -67,15 +88,24 @@ def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
     mujoco.mj_getState(walker.model, walker.data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     control = walker.controls(np.full(n, BENCH_DRIVE.forward), np.full(n, BENCH_DRIVE.turn))
     _time_walk(walker, min(seconds, 1.0))  # warm caches and allocations before timing
+    env = SinePathEnv(t_update=1.0)
+    _time_env(env, 2.0)
 
-    bare, walk = [], []
+    bare, walk, env_rtf, env_sps = [], [], [], []
     for _ in range(repeats):
         bare.append(_time_bare(walker, start, control))
         walk.append(_time_walk(walker, seconds))
+        wall, steps, simulated = _time_env(env, seconds)
+        env_rtf.append(simulated / wall)
+        env_sps.append(steps / wall)
     bare_s, walk_s = statistics.median(bare), statistics.median(walk)
+    walk_rtf = seconds / walk_s
     return {
+        "env_rtf": statistics.median(env_rtf),
+        "env_steps_per_s": statistics.median(env_sps),
+        "env_overhead": 1.0 - statistics.median(env_rtf) / walk_rtf,
         "bare_rtf": seconds / bare_s,
-        "walk_rtf": seconds / walk_s,
+        "walk_rtf": walk_rtf,
         "walk_vs_bare": bare_s / walk_s,
         "bare_step_us": 1e6 * bare_s / n,
         "walk_step_us": 1e6 * walk_s / n,
@@ -99,5 +129,10 @@ def run(args: argparse.Namespace) -> dict:
     print(f"{'case':<8}{'sim s / wall s':>16}{'us / step':>12}")
     print(f"{'bare':<8}{result['bare_rtf']:>16.1f}{result['bare_step_us']:>12.1f}")
     print(f"{'walk':<8}{result['walk_rtf']:>16.1f}{result['walk_step_us']:>12.1f}")
-    print(f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping")
+    env_line = f"{'env':<8}{result['env_rtf']:>16.1f}{'':>12}"
+    print(f"{env_line}  ({result['env_steps_per_s']:.1f} env steps/s at t_update 1.0 s)")
+    print(
+        f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping; the sine-path env adds "
+        f"{100 * result['env_overhead']:.1f} % over the walk"
+    )
     return result

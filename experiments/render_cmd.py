@@ -1,0 +1,55 @@
+"""``beetle-sim render``: one trial of the sine-path task as an MP4 (headless, MUJOCO_GL=egl)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+CONTROLLERS = ("none", "random")
+
+
+def register(sub, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser("render", parents=[common], help="record one trial of the sine-path task as MP4")
+    p.add_argument("--out", type=Path, default=Path("out/trial.mp4"), help="video file to write")
+    p.add_argument("--controller", default="none", help=f"one of {', '.join(CONTROLLERS)}")
+    p.add_argument("--beetle-id", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--t-update", type=float, default=1.0, help="seconds between decisions")
+    p.add_argument("--max-time", type=float, default=300.0, help="trial time limit, s")
+    p.add_argument("--fps", type=int, default=20)
+    p.set_defaults(run=run)
+
+
+def make_policy(name: str, env, seed: int):
+    """A policy ``obs -> action`` for the named controller."""
+    if name == "none":
+        none = 0 if env.action_type == "discrete" else np.zeros(2, dtype=np.float32)
+        return lambda obs: none
+    if name == "random":
+        space = env.action_space
+        space.seed(seed)
+        return lambda obs: space.sample()
+    raise ValueError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+
+
+def run(args: argparse.Namespace) -> dict:
+    from beetle_sim.envs.render import record_mp4
+    from beetle_sim.envs.sine_path import SinePathEnv
+
+    if not 1 <= args.fps <= 120:
+        raise ValueError(f"--fps must be in [1, 120], got {args.fps}")
+    if args.out.suffix.lower() != ".mp4":
+        raise ValueError(f"--out must name an .mp4 file, got {str(args.out)!r}")
+    env = SinePathEnv(t_update=args.t_update, max_time_s=args.max_time, render_mode="rgb_array")
+    policy = make_policy(args.controller, env, args.seed)
+    result = record_mp4(
+        env, policy, args.out, fps=args.fps, seed=args.seed, options={"beetle_id": args.beetle_id}
+    )
+    env.close()
+    print(
+        f"beetle {args.beetle_id}, controller {args.controller}: {result['outcome']} after "
+        f"{result['navigation_time_s']:.1f} s ({result['steps']} steps); wrote {args.out}"
+    )
+    return {**result, "controller": args.controller, "beetle_id": args.beetle_id, "seed": args.seed}
