@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint bench assets clean
+.PHONY: demo test test-slow sweep lint bench assets clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,10 +21,16 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $@
 
 demo: $(STAMP)
-	$(BIN)/beetle-sim walk --seconds 20 --out demo/walk
+	$(BIN)/beetle-sim run --controller pcontroller --kp 0.5 --t-update 1.0 --beetle-id 0 --seed 0 --out demo/run
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -m slow
+
+sweep: $(STAMP)
+	$(BIN)/beetle-sim sweep --out out/sweep
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -129,8 +129,7 @@ def _add_leg(
     # Reflected inertia of the distal chain about each joint (point masses at segment midpoints).
     mid = np.cumsum(lengths) - lengths / 2
     reflected = [
-        float(np.sum(masses[k:] * (mid[k:] - np.concatenate([[0], np.cumsum(lengths)])[k]) ** 2))
-        for k in range(3)
+        float(np.sum(masses[k:] * (mid[k:] - np.concatenate([[0], np.cumsum(lengths)])[k]) ** 2)) for k in range(3)
     ]
     joints = (
         (coxa, "coxa", [0, 0, -mirror], anatomy.coxa_range_deg),
@@ -387,12 +386,8 @@ def build_scene_spec(
         conaffinity=0,
         rgba=[0.97, 0.97, 0.95, 1],
     )
-    spec.worldbody.add_light(
-        name="top", pos=[0, 0, 1500], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
-    )
-    spec.worldbody.add_camera(
-        name="top_down", pos=[0, 0, 1400], quat=[1, 0, 0, 0], fovy=38.0
-    )  # fits the sheet at 4:3
+    spec.worldbody.add_light(name="top", pos=[0, 0, 1500], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    spec.worldbody.add_camera(name="top_down", pos=[0, 0, 1400], quat=[1, 0, 0, 0], fovy=38.0)  # fits the sheet at 4:3
     _add_stand_keyframe(spec, anatomy, (x, y, anatomy.stand_height_mm))
     return spec
 

@@ -72,12 +72,7 @@ class DriveMap:
     def from_json(cls, data: dict) -> DriveMap:
         weights = tuple(np.asarray(w, dtype=float) for w in data["weights"])
         biases = tuple(np.asarray(b, dtype=float) for b in data["biases"])
-        if (
-            not weights
-            or weights[0].shape[0] != 2
-            or weights[-1].shape[1] != 2
-            or len(weights) != len(biases)
-        ):
+        if not weights or weights[0].shape[0] != 2 or weights[-1].shape[1] != 2 or len(weights) != len(biases):
             raise ValueError("drive map weights must chain 2 inputs to 2 outputs")
         return cls(weights, biases, data.get("meta", {}))
 

@@ -64,9 +64,7 @@ class _Emulation:
     z_realisation: np.ndarray  # standard normals for the body's scatter about its realisation curve
 
 
-def _emulate(
-    params: ResponseParams, protocol: CharacterizationProtocol, beetles: int, seed: int
-) -> _Emulation:
+def _emulate(params: ResponseParams, protocol: CharacterizationProtocol, beetles: int, seed: int) -> _Emulation:
     rng = np.random.default_rng([seed, 0xF17])
     side, freq, att, zb, wander = [], [], [], [], []
     elytra_att = []
@@ -204,15 +202,11 @@ def fit_response(
 
     # Elytra gain: the protocol's mean speed gain equals Fig. 1F's ~40 mm/s.
     t = np.linspace(0.0, protocol.speed_window_s, 2001)
-    shape = train_response(
-        t, fitted.latency_s, fitted.elytra_rise_tau_s, 0.2, fitted.elytra_decay_tau_s
-    ).mean()
+    shape = train_response(t, fitted.latency_s, fitted.elytra_rise_tau_s, 0.2, fitted.elytra_decay_tau_s).mean()
     elytra_gain = ELYTRA_SPEED_GAIN_MM_S / (shape * float(emu.elytra_attenuation.mean()) * elytra_realisation)
     fitted = replace(fitted, elytra_gain_mm_s=float(elytra_gain))
 
-    stats = cell_stats(
-        emu.side, emu.bin, emulated_angles(fitted, emu, protocol, realisation), protocol.outlier_sd
-    )
+    stats = cell_stats(emu.side, emu.bin, emulated_angles(fitted, emu, protocol, realisation), protocol.outlier_sd)
     cells = []
     for k, row in enumerate(load_table_s1()):
         cells.append(
@@ -312,9 +306,7 @@ def fit_with_physics(
     fitted, report = fit_response(params, protocol, beetles, seed)
     history = [{"negative_log_likelihood": report["negative_log_likelihood"], "realisation": None}]
     for _ in range(rounds):
-        realisation, elytra, physics = measure_realisation(
-            fitted, drive_map, protocol, physics_beetles, seed, workers
-        )
+        realisation, elytra, physics = measure_realisation(fitted, drive_map, protocol, physics_beetles, seed, workers)
         fitted, report = fit_response(params, protocol, beetles, seed, realisation, elytra)
         history.append(
             {

@@ -143,9 +143,7 @@ class CPG:
         if self.lock_error() < _LOCKED_RAD:
             offsets = np.broadcast_to(self.offsets, (n, 6))
         else:
-            sol = solve_ivp(
-                self._offsets_rhs, (0.0, times[-1]), self.offsets, t_eval=times, rtol=1e-7, atol=1e-9
-            )
+            sol = solve_ivp(self._offsets_rhs, (0.0, times[-1]), self.offsets, t_eval=times, rtol=1e-7, atol=1e-9)
             offsets = sol.y.T
         # Exact discretisation of dr/dt = α(R − r) for a drive held over each step.
         target = p.max_stroke_mm * np.where(self.left, left_drive[:, None], right_drive[:, None])

@@ -43,9 +43,7 @@ def load_model(path: str | Path) -> mujoco.MjModel:
     """Load an MJCF file with a clear error when it is missing or not a valid model."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(
-            f"model file {str(path)!r} does not exist (regenerate: beetle-sim build-assets)"
-        )
+        raise FileNotFoundError(f"model file {str(path)!r} does not exist (regenerate: beetle-sim build-assets)")
     try:
         return mujoco.MjModel.from_xml_path(str(path))
     except ValueError as err:

@@ -124,7 +124,8 @@ class ResponseParams:
     is nearly unresponsive (2.5 excluded trials with >= 15 such stimuli)."""
     unilateral_steepness: float = 4.0
     unilateral_reset_s: float = 10.0
-    """Assumption: a gap this long without that antenna's stimulus resets the count."""
+    """Assumption: a gap this long without that antenna's stimulus resets the count; so does any
+    other stimulus in between (the run must be consecutive, 2.5)."""
 
     def __post_init__(self) -> None:
         value = self.gain_log_sd
@@ -135,19 +136,12 @@ class ResponseParams:
             _check(f"gain_log_sd[{side}]", sd, 0.0, 3.0)
         knots = tuple(float(k) for k in self.yaw_rate_knots_hz)
         if len(knots) < 2 or any(b <= a for a, b in itertools.pairwise(knots)):
-            raise ValueError(
-                f"ResponseParams.yaw_rate_knots_hz must increase, got {self.yaw_rate_knots_hz!r}"
-            )
+            raise ValueError(f"ResponseParams.yaw_rate_knots_hz must increase, got {self.yaw_rate_knots_hz!r}")
         object.__setattr__(self, "yaw_rate_knots_hz", knots)
         rates = self.yaw_rate_deg_s
-        if (
-            not isinstance(rates, (tuple, list))
-            or len(rates) != 2
-            or any(len(r) != len(knots) for r in rates)
-        ):
+        if not isinstance(rates, (tuple, list)) or len(rates) != 2 or any(len(r) != len(knots) for r in rates):
             raise ValueError(
-                f"ResponseParams.yaw_rate_deg_s must be (left, right), each with {len(knots)} values, "
-                f"got {rates!r}"
+                f"ResponseParams.yaw_rate_deg_s must be (left, right), each with {len(knots)} values, got {rates!r}"
             )
         rates = tuple(tuple(float(v) for v in r) for r in rates)
         for side, r in zip(("left", "right"), rates, strict=True):
@@ -222,9 +216,7 @@ def load_response_params(path: str | Path | None = None, **overrides) -> Respons
 
     path = Path(path) if path is not None else assets_dir() / "response_fit.json"
     if not path.is_file():
-        raise FileNotFoundError(
-            f"fitted response parameters {str(path)!r} not found (regenerate: beetle-sim fit)"
-        )
+        raise FileNotFoundError(f"fitted response parameters {str(path)!r} not found (regenerate: beetle-sim fit)")
     try:
         fitted = json.loads(path.read_text())["fitted"]
     except (json.JSONDecodeError, KeyError, TypeError) as err:
@@ -264,9 +256,7 @@ def draw_traits(params: ResponseParams, beetle_id: int, population_seed: int = 0
     return BeetleTraits(
         beetle_id=int(beetle_id),
         antenna_gain=(left, right),
-        elytra_gain=float(
-            lognormal_unit(rng, math.sqrt(params.inter_beetle_fraction) * params.elytra_log_sd)
-        ),
+        elytra_gain=float(lognormal_unit(rng, math.sqrt(params.inter_beetle_fraction) * params.elytra_log_sd)),
         free_speed_mm_s=params.free_speed_mm_s * float(lognormal_unit(rng, params.free_speed_log_sd)),
         wander_yaw_sd_deg_s=params.wander_yaw_sd_deg_s * float(lognormal_unit(rng, params.wander_log_sd)),
         habituation_per_stimulus=min(
@@ -303,9 +293,7 @@ class SessionState:
             raise ValueError(f"rest_s must be a finite number >= 0, got {seconds!r}")
         self.recover_to(self.clock_s + seconds, params)
 
-    def register(
-        self, stimulus: Stimulus, clock_s: float, params: ResponseParams, traits: BeetleTraits
-    ) -> float:
+    def register(self, stimulus: Stimulus, clock_s: float, params: ResponseParams, traits: BeetleTraits) -> float:
         """Account for a stimulus delivered at ``clock_s``; return its response multiplier."""
         self.recover_to(clock_s, params)
         channel = stimulus.side.value if isinstance(stimulus, AntennaStimulus) else "elytra"
@@ -316,14 +304,28 @@ class SessionState:
             count = count + 1 if (side == channel and recent) else 1
             self.unilateral = (channel, count)
             multiplier *= 1.0 / (1.0 + (count / params.unilateral_half_count) ** params.unilateral_steepness)
+        else:
+            # "Consecutive" stimuli on one antenna (2.5) are consecutive in the delivered
+            # sequence: an elytra stimulus in between breaks the run, as in the exclusion rule.
+            self.unilateral = (None, 0)
         self.responsiveness[channel] *= 1.0 - traits.habituation_per_stimulus
         self.last_stimulus_s[channel] = clock_s
         self.stimuli_delivered += 1
         return multiplier
 
+    @classmethod
+    def from_dict(cls, data: dict) -> SessionState:
+        """The inverse of ``to_dict`` (exact: floats round-trip through JSON unchanged)."""
+        state = cls(clock_s=float(data["clock_s"]), stimuli_delivered=int(data["stimuli_delivered"]))
+        state.responsiveness = {k: float(v) for k, v in data["responsiveness"].items()}
+        state.last_stimulus_s = {k: float(v) for k, v in data["last_stimulus_s"].items()}
+        state.unilateral = (data["unilateral_side"], int(data["unilateral_count"]))
+        return state
+
     def to_dict(self) -> dict:
         return {
             "clock_s": self.clock_s,
+            "last_stimulus_s": dict(self.last_stimulus_s),
             "responsiveness": dict(self.responsiveness),
             "unilateral_side": self.unilateral[0],
             "unilateral_count": self.unilateral[1],
@@ -348,9 +350,7 @@ def train_response_integral(window_s: float, latency_s, rise_tau_s, duration_s, 
     on = min(u, duration_s)
     rising = on - rise_tau_s * (1.0 - math.exp(-on / rise_tau_s))
     peak = 1.0 - math.exp(-duration_s / rise_tau_s)
-    falling = (
-        0.0 if u <= duration_s else peak * decay_tau_s * (1.0 - math.exp(-(u - duration_s) / decay_tau_s))
-    )
+    falling = 0.0 if u <= duration_s else peak * decay_tau_s * (1.0 - math.exp(-(u - duration_s) / decay_tau_s))
     return rising + falling
 
 
@@ -398,18 +398,14 @@ class ResponseModel:
     def deliver(self, stimulus: Stimulus) -> StimulusEvent:
         """Register a stimulus delivered now (the trial's current time)."""
         if not isinstance(stimulus, (AntennaStimulus, ElytraStimulus)):
-            raise ValueError(
-                f"stimulus must be an AntennaStimulus or ElytraStimulus, got {type(stimulus).__name__}"
-            )
+            raise ValueError(f"stimulus must be an AntennaStimulus or ElytraStimulus, got {type(stimulus).__name__}")
         p, traits = self.params, self.traits
         multiplier = self.session.register(stimulus, self.trial_start_clock_s + self.time_s, p, traits)
         if isinstance(stimulus, AntennaStimulus):
             k = 0 if stimulus.side is Side.LEFT else 1
             intra = math.sqrt(1.0 - p.inter_beetle_fraction) * p.gain_log_sd[k]
             gain = traits.antenna_gain[k] * float(lognormal_unit(self.rng, intra)) * multiplier
-            yaw = stimulus.turn_sign * max(
-                float(p.saturated_yaw_rate(stimulus.side, stimulus.frequency_hz)), 0.0
-            )
+            yaw = stimulus.turn_sign * max(float(p.saturated_yaw_rate(stimulus.side, stimulus.frequency_hz)), 0.0)
             event = StimulusEvent(self.time_s, stimulus, yaw * gain, 0.0)
         elif isinstance(stimulus, ElytraStimulus):
             intra = math.sqrt(1.0 - p.inter_beetle_fraction) * p.elytra_log_sd
@@ -464,9 +460,7 @@ class ResponseModel:
             if since[0] > event.stimulus.duration_s + p.latency_s + horizon:
                 continue
             if event.yaw_amplitude_deg_s:
-                shape = train_response(
-                    since, p.latency_s, p.rise_tau_s, event.stimulus.duration_s, p.decay_tau_s
-                )
+                shape = train_response(since, p.latency_s, p.rise_tau_s, event.stimulus.duration_s, p.decay_tau_s)
                 induced_yaw += event.yaw_amplitude_deg_s * shape
             if event.speed_amplitude_mm_s:
                 shape = train_response(

@@ -59,12 +59,8 @@ class AntennaStimulus:
         object.__setattr__(
             self, "frequency_hz", _number("AntennaStimulus", "frequency_hz", self.frequency_hz, low, high)
         )
-        object.__setattr__(
-            self, "voltage_v", _number("AntennaStimulus", "voltage_v", self.voltage_v, 0.1, 5.0)
-        )
-        object.__setattr__(
-            self, "duration_s", _number("AntennaStimulus", "duration_s", self.duration_s, 0.01, 5.0)
-        )
+        object.__setattr__(self, "voltage_v", _number("AntennaStimulus", "voltage_v", self.voltage_v, 0.1, 5.0))
+        object.__setattr__(self, "duration_s", _number("AntennaStimulus", "duration_s", self.duration_s, 0.01, 5.0))
         max_width = 0.5 / self.frequency_hz  # a pulse must end before the next begins
         object.__setattr__(
             self,
@@ -108,15 +104,9 @@ class ElytraStimulus:
         object.__setattr__(
             self, "frequency_hz", _number("ElytraStimulus", "frequency_hz", self.frequency_hz, 1.0, 200.0)
         )
-        object.__setattr__(
-            self, "voltage_v", _number("ElytraStimulus", "voltage_v", self.voltage_v, 0.1, 5.0)
-        )
-        object.__setattr__(
-            self, "duration_s", _number("ElytraStimulus", "duration_s", self.duration_s, 0.01, 5.0)
-        )
-        object.__setattr__(
-            self, "duty_cycle", _number("ElytraStimulus", "duty_cycle", self.duty_cycle, 0.01, 0.99)
-        )
+        object.__setattr__(self, "voltage_v", _number("ElytraStimulus", "voltage_v", self.voltage_v, 0.1, 5.0))
+        object.__setattr__(self, "duration_s", _number("ElytraStimulus", "duration_s", self.duration_s, 0.01, 5.0))
+        object.__setattr__(self, "duty_cycle", _number("ElytraStimulus", "duty_cycle", self.duty_cycle, 0.01, 0.99))
 
     @property
     def kind(self) -> str:

@@ -95,9 +95,7 @@ class MotionCapture:
         values = np.stack([x_mm + noise[:, 0], y_mm + noise[:, 1], np.sin(heading), np.cos(heading)], axis=1)
         all_values = np.concatenate([self._history, values])
         all_valid = np.concatenate([self._history_valid, ~lost])
-        weighted = np.concatenate(
-            [np.zeros((1, 5)), np.cumsum(np.c_[all_values * all_valid[:, None], all_valid], 0)]
-        )
+        weighted = np.concatenate([np.zeros((1, 5)), np.cumsum(np.c_[all_values * all_valid[:, None], all_valid], 0)])
         w = self._width
         sums = weighted[w:] - weighted[:-w]  # window ending at each new frame
         count = sums[:, 4]

@@ -54,9 +54,7 @@ class TopDownRenderer:
         env = self.env
         walker = env.beetle.walker
         if state is None:
-            mujoco.mj_getState(
-                walker.model, walker.data, scratch := np.empty(walker.state_size), self._state_kind
-            )
+            mujoco.mj_getState(walker.model, walker.data, scratch := np.empty(walker.state_size), self._state_kind)
             state = scratch
         mujoco.mj_setState(walker.model, self.data, state, self._state_kind)
         mujoco.mj_forward(walker.model, self.data)
@@ -67,9 +65,7 @@ class TopDownRenderer:
         for a, b in itertools.pairwise(points):
             self._connect(scene, a, b, 1.5, _PATH_RGBA, 0.5)
         for centre, rgba in ((env.path.origin_mm, _ORIGIN_RGBA), (env.path.destination_mm, _GOAL_RGBA)):
-            self._add(
-                scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [env.goal_radius_mm, 0.2, 0], [*centre, 0.3], rgba
-            )
+            self._add(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [env.goal_radius_mm, 0.2, 0], [*centre, 0.3], rgba)
         trail = np.concatenate(env._trial.filtered)[:, 1:3] if env._trial.filtered else np.zeros((0, 2))
         trail = trail[:: max(1, len(trail) // 300)]
         for a, b in itertools.pairwise(trail):
@@ -77,9 +73,7 @@ class TopDownRenderer:
         if env.carrot_mm is not None:
             self._add(scene, mujoco.mjtGeom.mjGEOM_SPHERE, [7.0, 0, 0], [*env.carrot_mm, 4.0], _CARROT_RGBA)
         thorax = self.data.body("thorax").xpos
-        self._add(
-            scene, mujoco.mjtGeom.mjGEOM_SPHERE, [9.0, 0, 0], [thorax[0], thorax[1], 12.0], _BEETLE_RGBA
-        )
+        self._add(scene, mujoco.mjtGeom.mjGEOM_SPHERE, [9.0, 0, 0], [thorax[0], thorax[1], 12.0], _BEETLE_RGBA)
         return self.renderer.render().copy()
 
     def close(self) -> None:

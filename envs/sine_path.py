@@ -123,11 +123,7 @@ class SinePathEnv(gym.Env):
         render_size: tuple[int, int] = (480, 640),
         beetle: Beetle | None = None,
     ):
-        if (
-            isinstance(t_update, bool)
-            or not isinstance(t_update, (int, float))
-            or not math.isfinite(t_update)
-        ):
+        if isinstance(t_update, bool) or not isinstance(t_update, (int, float)) or not math.isfinite(t_update):
             raise ValueError(f"t_update must be a number of seconds >= 0.5, got {t_update!r}")
         if not 0.5 <= t_update <= 60.0:
             raise ValueError(f"t_update must be in [0.5, 60] s, got {t_update}")
@@ -172,9 +168,7 @@ class SinePathEnv(gym.Env):
             self.action_space = gym.spaces.Discrete(2 + 2 * len(DISCRETE_FREQUENCIES_HZ))
         else:
             self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.observation_space = gym.spaces.Box(
-            -OBS_BOUND, OBS_BOUND, shape=(len(OBSERVATION),), dtype=np.float32
-        )
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(len(OBSERVATION),), dtype=np.float32)
         self._scale = np.array([scale for _, _, scale in OBSERVATION])
         self._renderer = None
         self.carrot_mm: np.ndarray | None = None
@@ -229,11 +223,7 @@ class SinePathEnv(gym.Env):
         span = min(len(filtered), round(0.5 * self.mocap_params.rate_hz) + 1)
         recent = filtered[-span:]
         seconds = max((span - 1) / self.mocap_params.rate_hz, 1e-9)
-        speed = (
-            math.hypot(recent[-1, 0] - recent[0, 0], recent[-1, 1] - recent[0, 1]) / seconds
-            if span > 1
-            else 0.0
-        )
+        speed = math.hypot(recent[-1, 0] - recent[0, 0], recent[-1, 1] - recent[0, 1]) / seconds if span > 1 else 0.0
         turn_rate = math.degrees(float(_wrap(recent[-1, 2] - recent[0, 2]))) / seconds if span > 1 else 0.0
         t = self._trial
         kinds = [t.last_kind == k for k in ("none", "elytra", "left", "right")]
@@ -265,9 +255,7 @@ class SinePathEnv(gym.Env):
         options = dict(options or {})
         unknown = set(options) - {"beetle_id", "new_session", "rest_s"}
         if unknown:
-            raise ValueError(
-                f"reset options must be among beetle_id, new_session, rest_s; got {sorted(unknown)}"
-            )
+            raise ValueError(f"reset options must be among beetle_id, new_session, rest_s; got {sorted(unknown)}")
         rng = self.np_random
         if "beetle_id" in options:
             beetle_id = options["beetle_id"]
@@ -290,9 +278,7 @@ class SinePathEnv(gym.Env):
         heading = float(self.path.heading_at(0.0)) + math.radians(self.start_heading_sd_deg) * float(
             np.clip(rng.standard_normal(), -2.0, 2.0)
         )
-        self.beetle.start_trial(
-            seed=int(rng.integers(2**31)), xy_mm=start, heading_rad=heading, rest_s=float(rest_s)
-        )
+        self.beetle.start_trial(seed=int(rng.integers(2**31)), xy_mm=start, heading_rad=heading, rest_s=float(rest_s))
         self.mocap = MotionCapture(self.mocap_params, np.random.default_rng(int(rng.integers(2**31))))
         self._trial = _Trial()
         first = self.mocap.observe(np.array([start[0]]), np.array([start[1]]), np.array([heading]))

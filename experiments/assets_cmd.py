@@ -9,9 +9,7 @@ from beetle_sim.model_files import write_assets
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
-    p = sub.add_parser(
-        "build-assets", parents=[common], help="rewrite assets/beetle.xml and assets/scene.xml"
-    )
+    p = sub.add_parser("build-assets", parents=[common], help="rewrite assets/beetle.xml and assets/scene.xml")
     p.add_argument("--out", type=Path, default=None, help="folder to write to (default: the assets folder)")
     p.set_defaults(run=run)
 

@@ -122,9 +122,7 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--repeats must be in [1, 100], got {args.repeats}")
     cpu = pin_to_one_core(args.cpu)
     result = run_bench(args.seconds, args.repeats)
-    result.update(
-        {"cpu": cpu, "machine": platform.processor() or platform.machine(), "mujoco": mujoco.__version__}
-    )
+    result.update({"cpu": cpu, "machine": platform.processor() or platform.machine(), "mujoco": mujoco.__version__})
     print(f"bench: {args.seconds:g} simulated s per case, median of {args.repeats}, one core (cpu {cpu})")
     print(f"{'case':<8}{'sim s / wall s':>16}{'us / step':>12}")
     print(f"{'bare':<8}{result['bare_rtf']:>16.1f}{result['bare_step_us']:>12.1f}")

@@ -35,9 +35,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("characterize", parents=[common], help="simulate Table S1 and Fig. 1D-F from physics")
     p.add_argument("--beetles", type=int, default=defaults.beetles, help="virtual beetles (paper: 16)")
     p.add_argument("--stimuli", type=int, default=defaults.antenna_stimuli, help="antenna stimuli per beetle")
-    p.add_argument(
-        "--elytra-stimuli", type=int, default=defaults.elytra_stimuli, help="elytra stimuli per beetle"
-    )
+    p.add_argument("--elytra-stimuli", type=int, default=defaults.elytra_stimuli, help="elytra stimuli per beetle")
     p.add_argument("--seed", type=int, default=0, help="schedules and free behaviour")
     p.add_argument("--population", type=int, default=0, help="population seed: which beetles")
     p.add_argument("--workers", type=int, default=2, help="processes (beetles run in parallel)")
@@ -60,9 +58,7 @@ def _plot(result: CharacterizationResult, rows: list[dict], out: Path) -> list[P
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
     for ax, side in zip(axes, ("right", "left"), strict=True):
-        for (low, high), color in zip(
-            FREQUENCY_BINS_HZ, ("#9ecae1", "#4292c6", "#2171b5", "#08306b"), strict=True
-        ):
+        for (low, high), color in zip(FREQUENCY_BINS_HZ, ("#9ecae1", "#4292c6", "#2171b5", "#08306b"), strict=True):
             sel = (sides == side) & (freqs >= low) & (freqs <= high)
             if not sel.any():
                 continue

@@ -11,9 +11,9 @@ import json
 import sys
 from collections.abc import Callable, Sequence
 
-from beetle_sim.experiments import assets_cmd, bench, characterize, fit_cmd, render_cmd, walk
+from beetle_sim.experiments import assets_cmd, bench, characterize, fit_cmd, render_cmd, sweep_cmd, walk
 
-COMMANDS = (walk, characterize, fit_cmd, render_cmd, bench, assets_cmd)
+COMMANDS = (sweep_cmd, walk, characterize, fit_cmd, render_cmd, bench, assets_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -19,9 +19,7 @@ from beetle_sim.model_files import assets_dir
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
-    p = sub.add_parser(
-        "fit", parents=[common], help="fit the response model to Table S1 (assets/response_fit.json)"
-    )
+    p = sub.add_parser("fit", parents=[common], help="fit the response model to Table S1 (assets/response_fit.json)")
     p.add_argument("--beetles", type=int, default=400, help="Monte-Carlo beetles of the likelihood")
     p.add_argument("--physics-beetles", type=int, default=48, help="beetles of the physics realisation stage")
     p.add_argument("--seed", type=int, default=0)
@@ -29,9 +27,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, help="file to write (default: the assets file)")
     p.set_defaults(run=run_fit)
 
-    c = sub.add_parser(
-        "calibrate", parents=[common], help="learn the drive map from physics (assets/drive_map.json)"
-    )
+    c = sub.add_parser("calibrate", parents=[common], help="learn the drive map from physics (assets/drive_map.json)")
     c.add_argument("--grid-step", type=float, default=0.1, help="spacing of the training drives")
     c.add_argument("--held-out", type=int, default=24, help="held-out rollouts for the error report")
     c.add_argument("--seed", type=int, default=0)
@@ -88,9 +84,7 @@ def run_calibrate(args: argparse.Namespace) -> dict:
             grid_step=args.grid_step, held_out=args.held_out, seed=args.seed, progress=progress
         )
     save_drive_map(drive_map, out)
-    print(
-        f"drive map learned from {report['training_rollouts']} physics rollouts in {report['wall_s']:.0f} s"
-    )
+    print(f"drive map learned from {report['training_rollouts']} physics rollouts in {report['wall_s']:.0f} s")
     print(
         f"held-out error over {report['held_out_rollouts']} rollouts: speed RMSE "
         f"{report['held_out_speed_rmse_mm_s']:.2f} mm/s (max {report['held_out_speed_max_abs_mm_s']:.2f}), "

@@ -44,9 +44,7 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--out must name an .mp4 file, got {str(args.out)!r}")
     env = SinePathEnv(t_update=args.t_update, max_time_s=args.max_time, render_mode="rgb_array")
     policy = make_policy(args.controller, env, args.seed)
-    result = record_mp4(
-        env, policy, args.out, fps=args.fps, seed=args.seed, options={"beetle_id": args.beetle_id}
-    )
+    result = record_mp4(env, policy, args.out, fps=args.fps, seed=args.seed, options={"beetle_id": args.beetle_id})
     env.close()
     print(
         f"beetle {args.beetle_id}, controller {args.controller}: {result['outcome']} after "

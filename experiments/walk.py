@@ -46,9 +46,7 @@ def write_csv(pose: Pose, path: Path) -> None:
         writer = csv.writer(f)
         writer.writerow(["time_s", "x_mm", "y_mm", "heading_deg", "speed_mm_s"])
         for row in zip(pose.time_s, pose.x_mm, pose.y_mm, np.degrees(pose.heading_rad), speed, strict=True):
-            writer.writerow(
-                [f"{row[0]:.3f}", f"{row[1]:.3f}", f"{row[2]:.3f}", f"{row[3]:.3f}", f"{row[4]:.3f}"]
-            )
+            writer.writerow([f"{row[0]:.3f}", f"{row[1]:.3f}", f"{row[2]:.3f}", f"{row[3]:.3f}", f"{row[4]:.3f}"])
 
 
 def plot_path(pose: Pose, path: Path, title: str) -> None:
@@ -96,9 +94,7 @@ def run(args: argparse.Namespace) -> dict:
     pose = walker.walk(args.seconds, drive.forward, drive.turn)
     stats = summarize(pose)
     arena = Arena()
-    left_floor = bool(
-        np.any(np.abs(pose.x_mm) > arena.length_mm / 2) or np.any(np.abs(pose.y_mm) > arena.width_mm / 2)
-    )
+    left_floor = bool(np.any(np.abs(pose.x_mm) > arena.length_mm / 2) or np.any(np.abs(pose.y_mm) > arena.width_mm / 2))
 
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path, png_path = args.out / "trajectory.csv", args.out / "path.png"

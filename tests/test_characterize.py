@@ -125,9 +125,5 @@ def test_fit_regenerates_its_file_and_reports_each_cell(tmp_path, capsys):
     main(["fit", "--beetles", "40", "--physics-beetles", "1", "--workers", "1", "--out", str(out), "--json"])
     result = _last_json(capsys.readouterr().out)
     assert len(result["report"]["cells"]) == 8
-    assert {"paper_mean_deg", "fit_mean_deg", "paper_sd_deg", "fit_sd_deg"} <= set(
-        result["report"]["cells"][0]
-    )
-    assert load_response_params(out).yaw_rate_deg_s == tuple(
-        tuple(r) for r in result["fitted"]["yaw_rate_deg_s"]
-    )
+    assert {"paper_mean_deg", "fit_mean_deg", "paper_sd_deg", "fit_sd_deg"} <= set(result["report"]["cells"][0])
+    assert load_response_params(out).yaw_rate_deg_s == tuple(tuple(r) for r in result["fitted"]["yaw_rate_deg_s"])

@@ -54,9 +54,7 @@ def test_many_stimuli_attenuate_and_rest_restores_part(params):
 def test_consecutive_stimuli_on_one_antenna_block_it(params):
     traits = draw_traits(params, 0)
     session = SessionState()
-    multipliers = [
-        session.register(AntennaStimulus("left", 25.0), 1.5 * k, params, traits) for k in range(15)
-    ]
+    multipliers = [session.register(AntennaStimulus("left", 25.0), 1.5 * k, params, traits) for k in range(15)]
     assert multipliers[0] > 0.95
     assert multipliers[14] < 0.25  # 2.5: trials with >= 15 such stimuli were excluded
     after_other = session.register(AntennaStimulus("right", 25.0), 23.0, params, traits)

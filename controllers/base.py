@@ -1,0 +1,43 @@
+"""The controller protocol: decisions from the env's observation only, no physics."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from beetle_sim.envs.sine_path import CONTINUOUS_DEADZONE, OBS_INDEX, OBSERVATION
+from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
+
+_SCALE = np.array([scale for _, _, scale in OBSERVATION])
+
+
+class Controller(Protocol):
+    """Maps observations of ``BeetleSim/SinePath-v0`` (continuous action space) to actions."""
+
+    name: str
+
+    def reset(self) -> None: ...
+
+    def act(self, observation: np.ndarray) -> np.ndarray: ...
+
+
+def pose_from_observation(observation: np.ndarray) -> tuple[float, float, float]:
+    """Filtered position (mm) and heading (rad) from an observation (undoing its scaling)."""
+    values = np.asarray(observation, dtype=float) * _SCALE
+    x, y = values[OBS_INDEX["x"]], values[OBS_INDEX["y"]]
+    heading = float(np.arctan2(values[OBS_INDEX["sin_heading"]], values[OBS_INDEX["cos_heading"]]))
+    return float(x), float(y), heading
+
+
+def antenna_action(turn_left: bool, frequency_hz: float) -> np.ndarray:
+    """Continuous action that stimulates the antenna turning the beetle left or right."""
+    low, high = ANTENNA_FREQUENCY_RANGE_HZ
+    f = min(max(float(frequency_hz), low), high)
+    magnitude = CONTINUOUS_DEADZONE + (1.0 - CONTINUOUS_DEADZONE) * (f - low) / (high - low)
+    # A left turn needs the right antenna; the env maps turn > 0 to exactly that.
+    return np.array([magnitude if turn_left else -magnitude, 0.0], dtype=np.float32)
+
+
+ELYTRA_ACTION = np.array([0.0, 1.0], dtype=np.float32)
+NO_ACTION = np.array([0.0, 0.0], dtype=np.float32)

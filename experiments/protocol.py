@@ -1,0 +1,213 @@
+"""The paper's navigation experiment (2.4, 2.5) as a reproducible design, and one trial of it.
+
+N beetles (default 19) x 12 trials; the nine Kp x t_update pairs balanced and shuffled across
+the whole experiment from one seed; origin and destination swapped between consecutive trials;
+a 5-minute rest before every trial after a beetle's first, its attenuation carried over.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+KPS = (0.25, 0.50, 0.75)
+T_UPDATES = (1.0, 1.5, 2.0)
+PAIRS = tuple((kp, t) for t in T_UPDATES for kp in KPS)
+"""The nine control-parameter pairs (2.4)."""
+UNILATERAL_LIMIT = 15
+"""Trials with this many consecutive stimuli on one antenna are excluded (2.5)."""
+MARKER_LOSS_LIMIT = 0.20
+"""Trials whose markers were mis-tracked more than 20 % of the time are excluded (2.5)."""
+REST_S = 300.0
+"""Rest after each trial (2.4)."""
+SAMPLE_S = 0.5
+"""Distance to path and speed are sampled every 500 ms (2.5)."""
+TURN_WINDOW_S = 0.6
+"""Induced turning angle: heading change over this window after an antenna stimulus (the
+characterisation's window, beetle_sim.characterization)."""
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    beetles: int = 19
+    trials: int = 12
+    controller: str = "pcontroller"
+    seed: int = 0
+    population_seed: int = 0
+    fixed_hz: float = 25.0
+    lookahead_mm: float = 60.0
+    response_overrides: dict = field(default_factory=dict)
+    """ResponseParams fields changed from the fitted model (sensitivity runs)."""
+
+    def __post_init__(self) -> None:
+        for name, low, high in (("beetles", 1, 10_000), ("trials", 1, 1000)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ValueError(f"--{name} must be an integer in [{low}, {high}], got {value!r}")
+        from beetle_sim.controllers import CONTROLLERS
+
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def digest(self) -> str:
+        from beetle_sim import __version__
+
+        text = json.dumps({"config": self.to_dict(), "version": __version__}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    beetle: int
+    trial: int
+    kp: float
+    t_update: float
+    reverse: bool
+    seed: int
+
+
+def design(config: SweepConfig) -> list[TrialSpec]:
+    """Every trial of the experiment, beetle by beetle, in order."""
+    total = config.beetles * config.trials
+    pairs = np.tile(np.arange(len(PAIRS)), math.ceil(total / len(PAIRS)))[:total]
+    np.random.default_rng([config.seed, 0x5EED]).shuffle(pairs)
+    specs = []
+    for b in range(config.beetles):
+        for k in range(config.trials):
+            kp, t_update = PAIRS[int(pairs[b * config.trials + k])]
+            seed = int(np.random.SeedSequence([config.seed, b, k]).generate_state(1)[0])
+            specs.append(TrialSpec(b, k, kp, t_update, reverse=bool(k % 2), seed=seed))
+    return specs
+
+
+def longest_unilateral_run(stimuli: list[dict]) -> int:
+    """Most consecutive stimuli that all went to the same antenna."""
+    best = run = 0
+    side = None
+    for s in stimuli:
+        if s["kind"] == "antenna" and s["side"] == side:
+            run += 1
+        elif s["kind"] == "antenna":
+            side, run = s["side"], 1
+        else:
+            side, run = None, 0
+        best = max(best, run)
+    return best
+
+
+def trial_metrics(info: dict, path) -> dict:
+    """The per-trial measures of 2.5 and 3.3, from the filtered (motion-capture) trajectory."""
+    traj = info["trajectory"]  # (n, 4): time, x, y, heading at 100 Hz
+    t, xy, heading = traj[:, 0], traj[:, 1:3], np.unwrap(traj[:, 3])
+    _, lateral, _ = path.project(xy)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
+    every = max(1, round(SAMPLE_S / dt))
+    half = max(1, round(0.05 / dt))  # the speed's 100 ms window
+    samples = np.arange(half, len(t) - half, every)
+    speed = np.hypot(*(xy[samples + half] - xy[samples - half]).T) / (t[samples + half] - t[samples - half])
+    stimuli = info["stimuli"]
+    angles = []
+    for s in stimuli:
+        if s["kind"] != "antenna":
+            continue
+        i0 = int(np.searchsorted(t, s["time_s"]))
+        i1 = int(np.searchsorted(t, s["time_s"] + TURN_WINDOW_S))
+        if i1 < len(t):
+            angles.append(math.degrees(heading[i1] - heading[max(i0 - 1, 0)]))
+    run = longest_unilateral_run(stimuli)
+    lost = float(info["lost_frame_fraction"])
+    exclusion = "unilateral" if run >= UNILATERAL_LIMIT else ("marker_loss" if lost > MARKER_LOSS_LIMIT else "")
+    thin = traj[:: max(1, round(0.1 / dt))]
+    return {
+        "success": bool(info["success"]),
+        "outcome": info["outcome"],
+        "excluded": bool(exclusion),
+        "exclusion": exclusion,
+        "tracking_error_mm": path.area_between(xy) / path.length_mm,
+        "navigation_time_s": float(info["navigation_time_s"]),
+        "control_effort": len(stimuli),
+        "distance_to_path_mm": np.abs(lateral[samples]).round(3).tolist(),
+        "linear_speed_mm_s": speed.round(3).tolist(),
+        "frequencies_hz": [s["frequency_hz"] for s in stimuli if s["kind"] == "antenna"],
+        "turning_angles_deg": np.round(angles, 3).tolist(),
+        "turn_sides": [s["side"] for s in stimuli if s["kind"] == "antenna"][: len(angles)],
+        "elytra_stimuli": sum(s["kind"] == "elytra" for s in stimuli),
+        "longest_unilateral_run": run,
+        "lost_frame_fraction": lost,
+        "trajectory_xy": thin[:, 1:3].round(1).tolist(),
+    }
+
+
+class TrialRunner:
+    """Runs trials on one simulated beetle (one MuJoCo model) with the envs they need."""
+
+    def __init__(self, config: SweepConfig):
+        from beetle_sim.beetle import Beetle
+        from beetle_sim.response import load_response_params
+
+        self.config = config
+        params = load_response_params(**config.response_overrides)
+        self.beetle = Beetle(population_seed=config.population_seed, params=params)
+        self._envs = {}
+
+    def env(self, t_update: float, reverse: bool):
+        from beetle_sim.envs.sine_path import SinePathEnv
+
+        key = (t_update, reverse)
+        if key not in self._envs:
+            self._envs[key] = SinePathEnv(
+                t_update=t_update, action_type="continuous", reverse=reverse, beetle=self.beetle
+            )
+        return self._envs[key]
+
+    def run(self, spec: TrialSpec, session: dict | None) -> dict:
+        """One trial; ``session`` is the beetle's state after its previous trial (None: new)."""
+        from beetle_sim import __version__
+        from beetle_sim.controllers import make_controller
+        from beetle_sim.response import SessionState
+
+        env = self.env(spec.t_update, spec.reverse)
+        if session is None:
+            options = {"beetle_id": spec.beetle, "new_session": True}
+        else:
+            self.beetle.select(spec.beetle, new_session=True)
+            self.beetle.session = SessionState.from_dict(session)
+            options = {"beetle_id": spec.beetle, "new_session": False, "rest_s": REST_S}
+        controller = make_controller(
+            self.config.controller,
+            env.path,
+            kp=spec.kp,
+            seed=spec.seed,
+            **self._controller_kwargs(),
+        )
+        started = time.perf_counter()
+        obs, info = env.reset(seed=spec.seed, options=options)
+        controller.reset()
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(controller.act(obs))
+            done = terminated or truncated
+        return {
+            **asdict(spec),
+            **trial_metrics(info, env.path),
+            "session_after": self.beetle.session.to_dict(),
+            "wall_s": time.perf_counter() - started,
+            "config_digest": self.config.digest(),
+            "version": __version__,
+        }
+
+    def _controller_kwargs(self) -> dict:
+        name = self.config.controller
+        if name == "pcontroller":
+            return {"lookahead_mm": self.config.lookahead_mm}
+        if name == "fixed":
+            return {"lookahead_mm": self.config.lookahead_mm, "frequency_hz": self.config.fixed_hz}
+        return {}

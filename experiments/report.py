@@ -1,0 +1,202 @@
+"""``comparison.md`` and ``report.md`` of a sweep."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from pathlib import Path
+
+from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, load_paper_table_s2
+from beetle_sim.response import FITTED_FIELDS, ResponseParams
+
+PAPER_EXCLUSIONS = {"trials": 228, "unilateral": 30, "marker_loss": 41, "analysed": 157, "successes": 112}
+
+
+def _cell(value: float, digits: int = 2) -> str:
+    return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
+
+
+def comparison_md(rows: list[dict]) -> str:
+    paper = {(r["kp"], r["t_update_s"]): r for r in load_paper_table_s2()}
+    lines = [
+        "# Simulated Table S2 beside the paper's",
+        "",
+        "Each cell: simulated / paper (delta = simulated - paper). Success rate over analysed trials;",
+        "the other columns over successful trials. The simulation was never fitted to Table S2.",
+        "",
+    ]
+    measures = [c for c in TABLE_S2_COLUMNS if c not in ("t_update_s", "kp")]
+    lines.append("| t_update (s) | Kp | n analysed | " + " | ".join(measures) + " |")
+    lines.append("|---" * (3 + len(measures)) + "|")
+    for r in rows:
+        ref = paper[(r["kp"], r["t_update_s"])]
+        cells = []
+        for m in measures:
+            sim, pap = r[m], ref[m]
+            delta = sim - pap if not math.isnan(sim) else math.nan
+            cells.append(f"{_cell(sim)} / {_cell(pap)} ({'+' if delta >= 0 else ''}{_cell(delta)})")
+        lines.append(f"| {r['t_update_s']} | {r['kp']} | {r['analysed']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def assumptions_md() -> str:
+    """Every response parameter that is not fitted, with its value and its docstring's source."""
+    import inspect
+
+    source = inspect.getsource(ResponseParams)
+    lines = ["| Parameter | Value | Source or reason |", "|---|---|---|"]
+    params = ResponseParams()
+    for f in fields(ResponseParams):
+        if f.name in FITTED_FIELDS or f.name == "yaw_rate_knots_hz":
+            continue
+        marker = f"    {f.name}:"
+        doc = ""
+        start = source.find(marker)
+        if start >= 0:
+            after = source[start:].split('"""')
+            doc = " ".join(after[1].split()) if len(after) > 2 else ""
+        lines.append(f"| `{f.name}` | {getattr(params, f.name)!r} | {doc} |")
+    return "\n".join(lines)
+
+
+def report_md(config: dict, rows, stats, freq, checks, exclusions, figures: list[Path], sweep_info: dict) -> str:
+    from beetle_sim import __version__
+
+    lines = [
+        "# Replication sweep: simulated navigation beside the paper",
+        "",
+        f"beetle-sim {__version__}; configuration: `{config}`.",
+        f"{sweep_info['trials']} trials, {sweep_info['simulated_s']:.0f} simulated s; the trials' own compute "
+        f"{sweep_info['trial_compute_s']:.0f} s ({sweep_info['simulated_per_compute_s']:.0f} simulated s per second "
+        f"per worker); the last invocation took {sweep_info['wall_s']:.0f} s wall on {sweep_info['workers']} workers.",
+        "",
+        "**What was fitted, and what is predicted.** The response model was fitted to Table S1 (turning",
+        "angle vs frequency) and the response figures (Fig. 1D rise, Fig. 1F elytra gain) only",
+        "(`beetle-sim fit`). Nothing here was tuned to Table S2: every number below is a prediction of",
+        "the model plus the assumptions listed at the end.",
+        "",
+        "## Exclusions (2.5)",
+        "",
+        "| | simulated | paper |",
+        "|---|---|---|",
+    ]
+    for key, label in (
+        ("trials", "trials run"),
+        ("unilateral", "excluded: >= 15 consecutive stimuli on one antenna"),
+        ("marker_loss", "excluded: markers lost > 20 % of the time"),
+        ("analysed", "analysed"),
+        ("successes", "successful"),
+    ):
+        lines.append(f"| {label} | {exclusions[key]} | {PAPER_EXCLUSIONS[key]} |")
+    lines += ["", "## The paper's main findings", "", "| Finding | Simulated | Holds |", "|---|---|---|"]
+    for c in checks:
+        lines.append(f"| {c['finding']} | {c['simulated']} | {'yes' if c['holds'] else '**no**'} |")
+    lines += [
+        "",
+        "## Table S2, simulated",
+        "",
+        "See `comparison.md` for each cell beside the paper's, with deltas.",
+        "",
+    ]
+    lines.append(
+        "| t_update | Kp | success % | tracking error (mm) | navigation time (s) | control effort | "
+        "distance to path (mm) | linear speed (mm/s) | n |"
+    )
+    lines.append("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        lines.append(
+            f"| {r['t_update_s']} | {r['kp']} | {_cell(r['success_rate_pct'], 0)} | "
+            f"{_cell(r['tracking_error_mm'])} ± {_cell(r['tracking_error_sd_mm'])} | "
+            f"{_cell(r['navigation_time_s'], 0)} ± {_cell(r['navigation_time_sd_s'], 0)} | "
+            f"{_cell(r['control_effort_stimuli'], 0)} ± {_cell(r['control_effort_sd_stimuli'], 0)} | "
+            f"{_cell(r['distance_to_path_mm'])} ± {_cell(r['distance_to_path_sd_mm'])} | "
+            f"{_cell(r['linear_speed_mm_s'])} ± {_cell(r['linear_speed_sd_mm_s'])} | {r['analysed']} |"
+        )
+    lines += ["", "## Statistics (scipy.stats)", "", "| Test | Statistic | p |", "|---|---|---|"]
+    for name, t in stats["anova"].items():
+        lines.append(f"| one-way ANOVA across Kp: {name} | F = {t['F']:.2f} (df {t['df']}) | {t['p']:.3g} |")
+    for name, t in stats["success_chi2"].items():
+        lines.append(f"| chi-square, success counts across Kp @ {name} | χ² = {t['chi2']:.2f} | {t['p']:.3g} |")
+    for name, t in stats["t_tests"].items():
+        lines.append(f"| Welch t-test: {name} | t = {t['t']:.2f} (n {t['n'][0]}, {t['n'][1]}) | {t['p']:.3g} |")
+    lines += [
+        "",
+        "## Steering frequencies (Fig. 3F)",
+        "",
+        "| Kp | n | median (Hz) | mean (Hz) | skewness | at 10 Hz | at 40 Hz |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for kp, f in freq.items():
+        lines.append(
+            f"| {kp} | {f['n']} | {_cell(f['median_hz'], 1)} | {_cell(f['mean_hz'], 1)} | "
+            f"{_cell(f['skewness'])} | {_cell(100 * f['share_at_10_hz'], 0)} % | "
+            f"{_cell(100 * f['share_at_40_hz'], 0)} % |"
+        )
+    lines += ["", "## Figures", ""]
+    for fig in figures:
+        lines += [f"![{fig.stem}]({fig.name})", ""]
+    lines += [
+        "## Where the simulation and the paper differ",
+        "",
+        sweep_info.get("discussion", ""),
+        "",
+        "## Assumed parameters (no data in the paper)",
+        "",
+        "The body's and the gait's assumptions are in `assets/README.md`; the response model's:",
+        "",
+        assumptions_md(),
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclusions: dict) -> str:
+    """Where the simulation disagrees with the paper, and the likely reason, from the numbers."""
+    paper = {(r["kp"], r["t_update_s"]): r for r in load_paper_table_s2()}
+    notes = []
+    overall = 100.0 * exclusions["successes"] / max(exclusions["analysed"], 1)
+    every = 100.0 * sum(r["success"] for r in records) / max(len(records), 1)
+    unilateral = [r for r in records if r["exclusion"] == "unilateral"]
+    if unilateral and exclusions["unilateral"] > 1.5 * PAPER_EXCLUSIONS["unilateral"] * len(records) / 228:
+        failed = sum(not r["success"] for r in unilateral)
+        notes.append(
+            f"- **Exclusions for unilateral stimulation**: {len(unilateral)} of {len(records)} trials (paper 30 of "
+            f"228), {failed} of them failures. They come from beetles with one weak antenna: the controller keeps "
+            "stimulating it, the unilateral block (an assumption: `unilateral_half_count`, `unilateral_reset_s`) "
+            "builds, and the trial is excluded. Left and right gains are drawn independently (an assumption: "
+            "`inter_beetle_fraction` of Table S1's spread, with no data on how the two antennae co-vary), which "
+            "makes lopsided beetles more common than correlated sides would."
+        )
+        notes.append(
+            f"- Because those excluded trials are mostly failures, the success rate over analysed trials "
+            f"({overall:.1f} %) exceeds the paper's 71 %; over every trial run it is {every:.1f} %."
+        )
+    nav = [
+        r["navigation_time_s"] / paper[(r["kp"], r["t_update_s"])]["navigation_time_s"]
+        for r in rows
+        if not math.isnan(r["navigation_time_s"])
+    ]
+    if nav and sum(nav) / len(nav) < 0.8:
+        notes.append(
+            f"- **Navigation is faster** than the paper's (simulated / paper time {sum(nav) / len(nav):.2f} on "
+            "average) and control effort correspondingly close or lower: the free walking speed, the elytra run's "
+            "fade and the pauses are assumptions with no data, and the paper's beetles dragged 1.5 m of tether "
+            "wire, which the model leaves out."
+        )
+    te = [
+        (r["tracking_error_mm"], paper[(r["kp"], r["t_update_s"])]["tracking_error_mm"])
+        for r in rows
+        if not math.isnan(r["tracking_error_mm"])
+    ]
+    if te and sum(a for a, _ in te) > 1.3 * sum(b for _, b in te):
+        notes.append(
+            "- **Tracking errors are larger** than the paper's: the controller's look-ahead radius (60 mm) and the "
+            "carrot's arrival distance are assumptions (the paper gives neither), and the heading wander and "
+            "start pose are assumptions too."
+        )
+    for c in checks:
+        if not c["holds"]:
+            notes.append(f"- Not reproduced: {c['finding']} (simulated {c['simulated']}).")
+    if not notes:
+        notes.append("- Every main finding checked above holds; see comparison.md for the cell-level deltas.")
+    return "\n".join(notes)

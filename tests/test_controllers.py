@@ -1,0 +1,77 @@
+"""The paper's controller and the baselines: the law, the carrot, the side, the thrust."""
+
+import math
+
+import numpy as np
+import pytest
+
+from beetle_sim.controllers import (
+    FixedStimulusController,
+    NoStimulation,
+    PController,
+    RandomController,
+    carrot,
+)
+from beetle_sim.envs import Path, SinePathEnv
+from beetle_sim.envs.sine_path import OBS_INDEX, OBSERVATION
+
+SCALE = np.array([s for _, _, s in OBSERVATION])
+
+
+def _obs(x, y, heading_deg):
+    values = np.zeros(len(OBSERVATION))
+    values[OBS_INDEX["x"]], values[OBS_INDEX["y"]] = x, y
+    values[OBS_INDEX["cos_heading"]] = math.cos(math.radians(heading_deg))
+    values[OBS_INDEX["sin_heading"]] = math.sin(math.radians(heading_deg))
+    return (values / SCALE).astype(np.float32)
+
+
+@pytest.fixture
+def straight():
+    return Path([[-400.0, 0.0], [400.0, 0.0]])
+
+
+@pytest.mark.parametrize(("kp", "theta", "hz"), [(0.25, 30, 10), (0.25, 120, 30), (0.5, 50, 25), (0.75, 60, 40)])
+def test_proportional_law(straight, kp, theta, hz):
+    assert PController(straight, kp=kp).frequency(theta) == hz
+
+
+def test_carrot_is_on_the_path_ahead_at_the_radius(straight):
+    target, arc = carrot(straight, (0.0, 30.0), 60.0)
+    assert np.allclose(target, [60.0, 0.0], atol=0.5) and arc == pytest.approx(460.0, abs=0.5)
+    target, _ = carrot(straight, (390.0, 0.0), 60.0)
+    assert np.allclose(target, [400.0, 0.0])  # past the end: the destination
+
+
+def test_steers_towards_the_target_and_accelerates_when_aligned(straight):
+    controller = PController(straight, kp=0.5, lookahead_mm=60.0)
+    env = SinePathEnv(action_type="continuous", waypoints_mm=straight.points)
+    left = env.decode_action(controller.act(_obs(0.0, -60.0, 0.0)))  # target up-left: 45 deg
+    # 0.5 x 45 = 22.5 Hz, rounded to whole hertz (ties to even): 22 Hz, through the right antenna.
+    assert left.kind == "antenna" and left.side == "right" and left.frequency_hz == pytest.approx(22.0, abs=1e-6)
+    controller.reset()
+    right = env.decode_action(controller.act(_obs(0.0, 60.0, 0.0)))
+    assert right.kind == "antenna" and right.side == "left"
+    controller.reset()
+    assert env.decode_action(controller.act(_obs(0.0, 5.0, 0.0))).kind == "elytra"
+
+
+def test_target_is_kept_until_nearly_reached(straight):
+    controller = PController(straight, lookahead_mm=60.0, arrive_mm=20.0)
+    controller.act(_obs(0.0, 30.0, 0.0))
+    first = controller.target_mm.copy()
+    controller.act(_obs(10.0, 30.0, 0.0))
+    assert np.array_equal(controller.target_mm, first)
+    controller.act(_obs(50.0, 5.0, 0.0))
+    assert not np.array_equal(controller.target_mm, first)
+
+
+def test_baselines(straight):
+    fixed = FixedStimulusController(straight, frequency_hz=25.0)
+    env = SinePathEnv(action_type="continuous", waypoints_mm=straight.points)
+    assert env.decode_action(fixed.act(_obs(0.0, -60.0, 0.0))).frequency_hz == pytest.approx(25.0)
+    assert env.decode_action(NoStimulation().act(_obs(0.0, 0.0, 0.0))) is None
+    a, b = RandomController(3), RandomController(3)
+    assert all(np.array_equal(a.act(None), b.act(None)) for _ in range(10))
+    with pytest.raises(ValueError, match=r"PController\.kp"):
+        PController(straight, kp=-1.0)

@@ -1,0 +1,136 @@
+"""The replication protocol and the resumable sweep."""
+
+import collections
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from beetle_sim.envs import Path
+from beetle_sim.experiments.cli import main
+from beetle_sim.experiments.protocol import PAIRS, SweepConfig, design, longest_unilateral_run
+from beetle_sim.experiments.sweep import record_file
+from beetle_sim.model_files import assets_dir
+
+EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
+SMALL = ["--beetles", "2", "--trials", "3"]
+
+
+def test_design_balances_pairs_and_alternates_direction():
+    specs = design(SweepConfig())
+    counts = collections.Counter((s.kp, s.t_update) for s in specs)
+    assert len(specs) == 228 and set(counts) == set(PAIRS)
+    assert max(counts.values()) - min(counts.values()) <= 1
+    for s in specs:
+        assert s.reverse == bool(s.trial % 2)
+    assert design(SweepConfig()) == specs
+    assert design(SweepConfig(seed=1)) != specs
+
+
+def test_longest_unilateral_run_is_broken_by_other_stimuli():
+    left = {"kind": "antenna", "side": "left"}
+    right = {"kind": "antenna", "side": "right"}
+    elytra = {"kind": "elytra", "side": ""}
+    assert longest_unilateral_run([left] * 4 + [right] + [left] * 2) == 4
+    assert longest_unilateral_run([left] * 3 + [elytra] + [left] * 3) == 3
+    assert longest_unilateral_run([]) == 0
+
+
+def test_tracking_error_is_area_over_length():
+    path = Path([[-100.0, 0.0], [100.0, 0.0]])
+    on = np.stack([np.linspace(-100, 100, 201), np.zeros(201)], axis=1)
+    assert path.area_between(on) == pytest.approx(0.0)
+    offset = on + np.array([0.0, 7.0])
+    assert path.area_between(offset) / path.length_mm == pytest.approx(7.0)
+
+
+def _run(out, *extra):
+    return subprocess.run(
+        [*EXE, "sweep", *SMALL, "--out", str(out), *extra], capture_output=True, text=True, check=True
+    )
+
+
+def test_interrupted_sweep_resumes_to_the_same_table(tmp_path):
+    whole, broken = tmp_path / "whole", tmp_path / "broken"
+    _run(whole, "--workers", "1")
+    proc = subprocess.Popen(
+        [*EXE, "sweep", *SMALL, "--workers", "2", "--out", str(broken)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and not any(
+        record_file(broken, b).is_file() and record_file(broken, b).read_text().count("\n") >= 1 for b in (0, 1)
+    ):
+        time.sleep(0.2)
+    proc.kill()  # interrupted mid-sweep
+    proc.wait()
+    done = sum(record_file(broken, b).read_text().count("\n") for b in (0, 1) if record_file(broken, b).is_file())
+    assert 1 <= done < 6
+    # A kill can leave a torn last line: the resume drops it and reruns that trial.
+    with record_file(broken, 0).open("a") as f:
+        f.write('{"beetle": 0, "trial": 9')
+    _run(broken, "--workers", "2")
+    assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
+    lines = [json.loads(x) for b in (0, 1) for x in record_file(broken, b).read_text().splitlines()]
+    assert [(r["beetle"], r["trial"]) for r in lines] == [(b, k) for b in (0, 1) for k in range(3)]
+
+
+def test_rerun_with_other_arguments_is_refused(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    main(["sweep", "--beetles", "1", "--trials", "1", "--workers", "1", "--out", str(out)])
+    with pytest.raises(SystemExit):
+        main(["sweep", "--beetles", "1", "--trials", "1", "--workers", "1", "--seed", "5", "--out", str(out)])
+    assert "holds a sweep with other arguments" in capsys.readouterr().err
+
+
+def test_sweep_writes_every_output(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    main(["sweep", *SMALL, "--workers", "1", "--out", str(out), "--json"])
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    header = (out / "table_s2.csv").read_text().splitlines()[0]
+    reference = next(x for x in (assets_dir() / "table_s2_navigation.csv").open() if not x.startswith("#"))
+    reference = reference.strip()
+    assert header == reference
+    for name in (
+        "comparison.md",
+        "report.md",
+        "fig2d_trajectories.png",
+        "fig3a_pairs.png",
+        "fig3b_e_bars.png",
+        "fig3f_frequencies.png",
+        "figs4_turning_distance_speed.png",
+        "figs5_attenuation.png",
+        "summary.json",
+    ):
+        assert (out / name).stat().st_size > 0, name
+    report = (out / "report.md").read_text()
+    assert "Nothing here was tuned to Table S2" in report and "Assumed parameters" in report
+    assert {"table_s2", "findings", "exclusions", "overall_success_pct"} <= set(result)
+
+
+def test_run_command_reports_one_trial(tmp_path, capsys):
+    main(
+        [
+            "run",
+            "--controller",
+            "pcontroller",
+            "--kp",
+            "0.5",
+            "--t-update",
+            "1.0",
+            "--beetle-id",
+            "3",
+            "--seed",
+            "0",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ]
+    )
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert {"success", "tracking_error_mm", "navigation_time_s", "control_effort"} <= set(result)
+    assert (tmp_path / "trajectory.png").stat().st_size > 10_000
