@@ -10,9 +10,11 @@ literature (``assets/README.md``) do not give; those are exposed here so they ca
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import StrEnum
+
+from beetle_sim.validation import check_positive as _check_positive
+from beetle_sim.validation import check_range as _check_range
 
 LEG_NAMES: tuple[str, ...] = ("L1", "L2", "L3", "R1", "R2", "R3")
 """Leg order used everywhere: left then right; 1 = pro-, 2 = meso-, 3 = metathoracic."""
@@ -24,16 +26,6 @@ class Payload(StrEnum):
     NONE = "none"
     MARKERS = "markers"  # the navigation runs' carbon frame with 3 reflective markers (2.4)
     BACKPACK = "backpack"  # the wireless stimulator and battery of 2.2
-
-
-def _check_positive(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-
-
-def _check_range(name: str, value: float, low: float, high: float) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or not low <= value <= high:
-        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
 
 
 @dataclass(frozen=True)

@@ -15,16 +15,12 @@ import numpy as np
 
 from beetle_sim.anatomy import LEG_NAMES, Anatomy, Payload
 from beetle_sim.kinematics import LegKinematics, leg_frame_yaw
+from beetle_sim.validation import check_range as _check
 
 # Collision bits: only the feet and the body shell touch the floor; nothing collides with itself.
 _FLOOR_TYPE, _FLOOR_AFFINITY = 1, 2
 _TOUCH_TYPE, _TOUCH_AFFINITY = 2, 0
 _PRONOTUM_Z_MM = 0.2  # pronotum centre above the thorax centre; assumption
-
-
-def _check(name: str, value: float, low: float, high: float) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or not low <= value <= high:
-        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
 
 
 @dataclass(frozen=True)

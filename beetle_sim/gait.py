@@ -29,17 +29,13 @@ from scipy.signal import lfilter
 
 from beetle_sim.anatomy import LEG_NAMES, Anatomy
 from beetle_sim.kinematics import LegKinematics
+from beetle_sim.validation import check_range as _check
 
 _LOCKED_RAD = 1e-6
 """Offsets closer than this to the tripod pattern count as locked."""
 
 TRIPOD_A = ("L1", "R2", "L3")
 """Legs of the first tripod; the others step in antiphase (Graber's Blaps footprints)."""
-
-
-def _check(name: str, value: float, low: float, high: float) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or not low <= value <= high:
-        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
 
 
 @dataclass(frozen=True)

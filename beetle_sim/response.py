@@ -27,6 +27,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus, Side, Stimulus
+from beetle_sim.validation import check_range
 
 CHANNELS = ("left", "right", "elytra")
 FITTED_FIELDS = (
@@ -35,13 +36,6 @@ FITTED_FIELDS = (
     "elytra_gain_mm_s",
     "rise_tau_s",
 )
-
-
-def _check(name: str, value: float, low: float, high: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"ResponseParams.{name} must be a finite number in [{low}, {high}], got {value!r}")
-    if not low <= value <= high:
-        raise ValueError(f"ResponseParams.{name} must be in [{low}, {high}], got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -133,7 +127,7 @@ class ResponseParams:
             raise ValueError(f"ResponseParams.gain_log_sd must be a (left, right) pair, got {value!r}")
         object.__setattr__(self, "gain_log_sd", (float(value[0]), float(value[1])))
         for side, sd in zip(("left", "right"), self.gain_log_sd, strict=True):
-            _check(f"gain_log_sd[{side}]", sd, 0.0, 3.0)
+            check_range(f"ResponseParams.gain_log_sd[{side}]", sd, 0.0, 3.0)
         knots = tuple(float(k) for k in self.yaw_rate_knots_hz)
         if len(knots) < 2 or any(b <= a for a, b in itertools.pairwise(knots)):
             raise ValueError(f"ResponseParams.yaw_rate_knots_hz must increase, got {self.yaw_rate_knots_hz!r}")
@@ -146,7 +140,7 @@ class ResponseParams:
         rates = tuple(tuple(float(v) for v in r) for r in rates)
         for side, r in zip(("left", "right"), rates, strict=True):
             for k, v in enumerate(r):
-                _check(f"yaw_rate_deg_s[{side}][{k}]", v, 0.0, 500.0)
+                check_range(f"ResponseParams.yaw_rate_deg_s[{side}][{k}]", v, 0.0, 500.0)
         object.__setattr__(self, "yaw_rate_deg_s", rates)
         scalar_bounds = {
             "inter_beetle_fraction": (0.0, 1.0),
@@ -176,7 +170,7 @@ class ResponseParams:
             "unilateral_reset_s": (0.1, 1e5),
         }
         for name, (low, high) in scalar_bounds.items():
-            _check(name, getattr(self, name), low, high)
+            check_range(f"ResponseParams.{name}", getattr(self, name), low, high)
 
     def saturated_yaw_rate(self, side: Side | str, frequency_hz) -> np.ndarray:
         """Mean saturated contralateral yaw rate (deg/s, unsigned) at a frequency."""

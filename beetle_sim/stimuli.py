@@ -7,11 +7,12 @@ and the allowed range.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
+
+from beetle_sim.validation import check_range
 
 
 class Side(StrEnum):
@@ -24,12 +25,7 @@ ANTENNA_FREQUENCY_RANGE_HZ = (10.0, 40.0)
 
 
 def _number(owner: str, name: str, value, low: float, high: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{owner}.{name} must be a number in [{low}, {high}], got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or not low <= value <= high:
-        raise ValueError(f"{owner}.{name} must be in [{low}, {high}], got {value!r}")
-    return value
+    return check_range(f"{owner}.{name}", value, low, high)
 
 
 def _pulse_starts(frequency_hz: float, duration_s: float) -> np.ndarray:

@@ -10,12 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def _check(name: str, value: float, low: float, high: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"MocapParams.{name} must be a finite number in [{low}, {high}], got {value!r}")
-    if not low <= value <= high:
-        raise ValueError(f"MocapParams.{name} must be in [{low}, {high}], got {value!r}")
+from beetle_sim.validation import check_range
 
 
 @dataclass(frozen=True)
@@ -36,13 +31,13 @@ class MocapParams:
     """Moving-average window (2.5); trailing, so a controller can use it online."""
 
     def __post_init__(self) -> None:
-        _check("rate_hz", self.rate_hz, 1.0, 1000.0)
-        _check("position_noise_mm", self.position_noise_mm, 0.0, 50.0)
-        _check("heading_noise_deg", self.heading_noise_deg, 0.0, 90.0)
-        _check("loss_alpha", self.loss_alpha, 1e-3, 1e3)
-        _check("loss_beta", self.loss_beta, 1e-3, 1e3)
-        _check("loss_burst_s", self.loss_burst_s, 1e-3, 100.0)
-        _check("filter_window_s", self.filter_window_s, 0.0, 10.0)
+        check_range("MocapParams.rate_hz", self.rate_hz, 1.0, 1000.0)
+        check_range("MocapParams.position_noise_mm", self.position_noise_mm, 0.0, 50.0)
+        check_range("MocapParams.heading_noise_deg", self.heading_noise_deg, 0.0, 90.0)
+        check_range("MocapParams.loss_alpha", self.loss_alpha, 1e-3, 1e3)
+        check_range("MocapParams.loss_beta", self.loss_beta, 1e-3, 1e3)
+        check_range("MocapParams.loss_burst_s", self.loss_burst_s, 1e-3, 100.0)
+        check_range("MocapParams.filter_window_s", self.filter_window_s, 0.0, 10.0)
 
 
 class MotionCapture:

@@ -4,12 +4,14 @@ Each finished trial is appended at once (flushed and fsynced) as one JSON line t
 record file ``DIR/records/beetle_NNN.jsonl``; workers never share a file. A beetle's trials run in
 order in one worker, because attenuation carries over; every record holds the session state after
 its trial, so a rerun restores it and continues with the next trial, never redoing or losing one.
-A truncated last line (a kill mid-write) is dropped and its trial rerun. ``DIR/sweep.json`` holds
-the configuration and version; a rerun with different arguments refuses the folder.
+A truncated last line (a kill mid-write) is dropped and its trial rerun. A worker locks its
+beetle's file while it runs, so a straggler of a killed sweep and its resumption never both write.
+``DIR/sweep.json`` holds the configuration and version; a rerun with other arguments refuses it.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -64,26 +66,39 @@ def prepare(config: SweepConfig, out: Path) -> None:
 
 
 def _run_beetle(args) -> int:
-    """Worker: run one beetle's remaining trials, appending each record as it finishes."""
+    """Worker: run one beetle's remaining trials, appending each record as it finishes.
+
+    The worker holds an exclusive lock on the beetle's record file while it runs, so a resumed
+    sweep waits for a straggler of an interrupted one (a worker whose parent was killed) and then
+    reads its complete records; a worker whose parent is gone stops before its next trial.
+    """
     config, beetle, out, queue = args
+    parent = os.getppid()
     path = record_file(out, beetle)
-    done = read_records(path)
-    _repair(path, done)
-    specs = [s for s in design(config) if s.beetle == beetle][len(done) :]
-    if not specs:
-        return 0
-    runner = TrialRunner(config)
-    session = done[-1]["session_after"] if done else None
-    with path.open("a") as f:
-        for spec in specs:
-            record = runner.run(spec, session)
-            f.write(json.dumps(record) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-            session = record["session_after"]
-            if queue is not None:
-                queue.put(1)
-    return len(specs)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a+") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = read_records(path)
+        _repair(path, done)
+        specs = [s for s in design(config) if s.beetle == beetle][len(done) :]
+        if not specs:
+            return 0
+        runner = TrialRunner(config)
+        session = done[-1]["session_after"] if done else None
+        ran = 0
+        with path.open("a") as f:
+            for spec in specs:
+                if os.getppid() != parent:  # orphaned: the sweep that started us is gone
+                    break
+                record = runner.run(spec, session)
+                f.write(json.dumps(record) + "\n")
+                f.flush()
+                os.fsync(f.fileno())
+                session = record["session_after"]
+                ran += 1
+                if queue is not None:
+                    queue.put(1)
+        return ran
 
 
 def run_sweep(config: SweepConfig, out: Path, workers: int = 2, progress=None) -> list[dict]:
