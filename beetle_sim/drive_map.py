@@ -40,6 +40,9 @@ class DriveMap:
     biases: tuple[np.ndarray, ...]
     meta: dict
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_rest", self._net(np.zeros((1, 2))))  # the output at rest, once
+
     def _net(self, x: np.ndarray) -> np.ndarray:
         h = x
         for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
@@ -55,7 +58,7 @@ class DriveMap:
         v, w = np.broadcast_arrays(v, w)
         x = np.stack([v.ravel(), w.ravel()], axis=1)
         mirrored = x * [1.0, -1.0]
-        out, out_m, rest = self._net(x), self._net(mirrored), self._net(np.zeros((1, 2)))
+        out, out_m, rest = self._net(x), self._net(mirrored), self._rest
         forward = 0.5 * (out[:, 0] + out_m[:, 0]) - rest[0, 0]
         turn = 0.5 * (out[:, 1] - out_m[:, 1])
         forward, turn = project_to_diamond(np.maximum(forward, 0.0), turn)
@@ -224,6 +227,8 @@ def calibrate(
         "timestep_s": walker.dt,
         "report": report,
         "held_out": {"target": targets.tolist(), "realised": realised.tolist()},
+        # The forward map (drive -> steady motion) the reduced backend interpolates.
+        "grid": {"drive": grid.tolist(), "motion": motion.tolist()},
     }
     return DriveMap(drive_map.weights, drive_map.biases, meta), report
 

@@ -121,6 +121,7 @@ class SinePathEnv(gym.Env):
         mocap: MocapParams | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 640),
+        backend: str = "physics",
         beetle: Beetle | None = None,
     ):
         if isinstance(t_update, bool) or not isinstance(t_update, (int, float)) or not math.isfinite(t_update):
@@ -129,6 +130,10 @@ class SinePathEnv(gym.Env):
             raise ValueError(f"t_update must be in [0.5, 60] s, got {t_update}")
         if action_type not in ("discrete", "continuous"):
             raise ValueError(f"action_type must be 'discrete' or 'continuous', got {action_type!r}")
+        if backend not in ("physics", "reduced"):
+            raise ValueError(f"backend must be 'physics' or 'reduced', got {backend!r}")
+        if backend == "reduced" and render_mode is not None:
+            raise ValueError("render_mode needs the physics backend (the reduced one has no body to draw)")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         for name, value, low, high in (
@@ -161,6 +166,13 @@ class SinePathEnv(gym.Env):
         self.mocap_params = mocap or MocapParams()
         self.render_mode = render_mode
         self.render_size = render_size
+        self.backend = backend
+        if beetle is None and backend == "reduced":
+            from beetle_sim.drive_map import load_drive_map
+            from beetle_sim.reduced import ReducedBody
+
+            drive_map = load_drive_map()
+            beetle = Beetle(population_seed=population_seed, drive_map=drive_map, walker=ReducedBody(drive_map))
         self.beetle = beetle or Beetle(population_seed=population_seed)
         self._sample_every = max(1, round(1.0 / (self.mocap_params.rate_hz * self.beetle.walker.dt)))
 
@@ -344,7 +356,9 @@ class SinePathEnv(gym.Env):
             obs = self._obs  # never NaN: keep the last valid observation
         else:
             obs = self._observe(filtered)
-        arc, lateral, _ = self.path.project(filtered[:, :2])
+        # Distance to the path at 10 Hz (the paper samples it every 500 ms), and progress at the end.
+        sampled = filtered[max(len(filtered) - 1, 0) % 10 :: 10, :2]
+        arc, lateral, _ = self.path.project(sampled)
         new_arc = float(arc[-1])
         w = self.weights
         terms = {

@@ -4,7 +4,8 @@ Cases run interleaved on the same model in one process pinned to one CPU core, `
 times each; the median is reported. ``bare`` steps precomputed gait controls through
 ``mujoco.rollout`` (MuJoCo alone, the ceiling); ``walk`` is the gait-driven walk, CPG included;
 ``env`` is ``BeetleSim/SinePath-v0`` at t_update 1 s under seeded random actions (response
-model, drive map, motion capture, observation and reward included; resets too).
+model, drive map, motion capture, observation and reward included; resets too); ``reduced`` is
+the same env on the reduced (planar-kinematics) backend.
 """
 
 from __future__ import annotations
@@ -90,20 +91,26 @@ def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
     _time_walk(walker, min(seconds, 1.0))  # warm caches and allocations before timing
     env = SinePathEnv(t_update=1.0)
     _time_env(env, 2.0)
+    reduced = SinePathEnv(t_update=1.0, backend="reduced")
+    _time_env(reduced, 2.0)
 
-    bare, walk, env_rtf, env_sps = [], [], [], []
+    bare, walk, env_rtf, env_sps, reduced_rtf = [], [], [], [], []
     for _ in range(repeats):
         bare.append(_time_bare(walker, start, control))
         walk.append(_time_walk(walker, seconds))
         wall, steps, simulated = _time_env(env, seconds)
         env_rtf.append(simulated / wall)
         env_sps.append(steps / wall)
+        wall, steps, simulated = _time_env(reduced, 10 * seconds)
+        reduced_rtf.append(simulated / wall)
     bare_s, walk_s = statistics.median(bare), statistics.median(walk)
     walk_rtf = seconds / walk_s
     return {
         "env_rtf": statistics.median(env_rtf),
         "env_steps_per_s": statistics.median(env_sps),
         "env_overhead": 1.0 - statistics.median(env_rtf) / walk_rtf,
+        "reduced_env_rtf": statistics.median(reduced_rtf),
+        "reduced_vs_physics_env": statistics.median(reduced_rtf) / statistics.median(env_rtf),
         "bare_rtf": seconds / bare_s,
         "walk_rtf": walk_rtf,
         "walk_vs_bare": bare_s / walk_s,
@@ -129,6 +136,10 @@ def run(args: argparse.Namespace) -> dict:
     print(f"{'walk':<8}{result['walk_rtf']:>16.1f}{result['walk_step_us']:>12.1f}")
     env_line = f"{'env':<8}{result['env_rtf']:>16.1f}{'':>12}"
     print(f"{env_line}  ({result['env_steps_per_s']:.1f} env steps/s at t_update 1.0 s)")
+    print(
+        f"{'reduced':<8}{result['reduced_env_rtf']:>16.1f}{'':>12}  (the env on the reduced backend, "
+        f"{result['reduced_vs_physics_env']:.1f}x the physics env)"
+    )
     print(
         f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping; the sine-path env adds "
         f"{100 * result['env_overhead']:.1f} % over the walk"
