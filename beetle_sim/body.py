@@ -79,10 +79,6 @@ class Arena:
         _check("Arena.thickness_mm", self.thickness_mm, 0.1, 1e3)
 
 
-def _ellipsoid_volume(half: tuple[float, float, float]) -> float:
-    return 4.0 / 3.0 * math.pi * half[0] * half[1] * half[2]
-
-
 def _yaw_quat(angle_rad: float) -> list[float]:
     return [math.cos(angle_rad / 2), 0.0, 0.0, math.sin(angle_rad / 2)]
 

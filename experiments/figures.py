@@ -41,7 +41,7 @@ def _floor(ax, path: TaskPath) -> None:
     ax.set_ylim(-310, 310)
 
 
-def _xy(record: dict, path: TaskPath) -> np.ndarray:
+def _xy(record: dict) -> np.ndarray:
     """A trial's filtered trajectory (floor coordinates, whichever way it ran), 10 Hz."""
     return np.asarray(record["trajectory_xy"]).reshape(-1, 2)
 
@@ -52,11 +52,11 @@ def fig2d(records: list[dict], out: Path) -> Path:
     wins = [r for r in analysed(records) if r["success"]]
     fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
     for r in wins:
-        xy = _xy(r, path)
+        xy = _xy(r)
         axes[0].plot(xy[:, 0], xy[:, 1], color="0.6", lw=0.5)
     _floor(axes[0], path)
     axes[0].set_title(f"Fig. 2D (simulated): {len(wins)} successful trajectories", fontsize=10)
-    points = np.concatenate([_xy(r, path) for r in wins]) if wins else np.zeros((0, 2))
+    points = np.concatenate([_xy(r) for r in wins]) if wins else np.zeros((0, 2))
     axes[1].hist2d(points[:, 0], points[:, 1], bins=[120, 60], range=[[-600, 600], [-300, 300]], cmap="magma_r")
     _floor(axes[1], path)
     axes[1].set_title("position heatmap of successful navigations", fontsize=10)
@@ -80,7 +80,7 @@ def fig3a(records: list[dict], out: Path) -> Path:
             ax = axes[i, j]
             trials = pair_records(kept, kp, t_update)
             for r in trials:
-                xy = _xy(r, path)
+                xy = _xy(r)
                 ax.plot(xy[:, 0], xy[:, 1], color=KP_COLORS[kp] if r["success"] else "0.75", lw=0.6)
             _floor(ax, path)
             wins = sum(r["success"] for r in trials)

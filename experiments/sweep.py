@@ -15,7 +15,6 @@ import fcntl
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
 from pathlib import Path
 from queue import Empty
 
@@ -151,4 +150,4 @@ def load_all(config: SweepConfig, out: Path) -> list[dict]:
     return records
 
 
-__all__ = ["SweepConfig", "asdict", "load_all", "prepare", "read_records", "run_sweep"]
+__all__ = ["SweepConfig", "load_all", "prepare", "read_records", "run_sweep"]
