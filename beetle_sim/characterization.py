@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus, Side, Stimulus
+from beetle_sim.validation import check_range
 
 FREQUENCY_BINS_HZ = ((10, 16), (17, 24), (25, 32), (33, 40))
 """Table S1's groups (2.5); stimulus frequencies are whole hertz."""
@@ -70,9 +71,7 @@ class CharacterizationProtocol:
             ("speed_window_s", 0.05, 5.0),
             ("outlier_sd", 0.5, 10.0),
         ):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or not low <= value <= high:
-                raise ValueError(f"CharacterizationProtocol.{name} must be in [{low}, {high}], got {value!r}")
+            check_range(f"CharacterizationProtocol.{name}", getattr(self, name), low, high)
         if self.turn_window_s >= self.interval_s or self.speed_window_s >= self.interval_s / 2:
             raise ValueError(
                 f"CharacterizationProtocol windows ({self.turn_window_s}, {self.speed_window_s} s) must fit "

@@ -8,6 +8,7 @@ import numpy as np
 from beetle_sim.controllers.base import NO_ACTION, antenna_action
 from beetle_sim.controllers.pcontroller import PController
 from beetle_sim.envs.path import Path
+from beetle_sim.validation import check_range
 
 
 class FixedStimulusController(PController):
@@ -16,9 +17,7 @@ class FixedStimulusController(PController):
 
     def __init__(self, path: Path, frequency_hz: float = 25.0, **kwargs):
         super().__init__(path, name=kwargs.pop("name", "fixed"), **kwargs)
-        if not 10.0 <= frequency_hz <= 40.0:
-            raise ValueError(f"FixedStimulusController.frequency_hz must be in [10, 40], got {frequency_hz!r}")
-        self.fixed_hz = float(frequency_hz)
+        self.fixed_hz = check_range("FixedStimulusController.frequency_hz", frequency_hz, 10.0, 40.0)
 
     def frequency(self, theta_deg: float) -> float:
         return self.fixed_hz

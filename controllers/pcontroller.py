@@ -21,6 +21,7 @@ import numpy as np
 
 from beetle_sim.controllers.base import ELYTRA_ACTION, antenna_action, pose_from_observation
 from beetle_sim.envs.path import Path
+from beetle_sim.validation import check_range
 
 STEER_THRESHOLD_DEG = 25.0
 """|θ| above which the controller steers rather than accelerates (3.2; Whitmire et al. 2013)."""
@@ -59,8 +60,7 @@ class PController:
             ("arrive_mm", arrive_mm, 0.1, 1000.0),
             ("threshold_deg", threshold_deg, 0.0, 180.0),
         ):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-                raise ValueError(f"PController.{field} must be in [{low}, {high}], got {value!r}")
+            check_range(f"PController.{field}", value, low, high)
         self.path = path
         self.kp = float(kp)
         self.lookahead_mm = float(lookahead_mm)

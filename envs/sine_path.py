@@ -23,6 +23,7 @@ from beetle_sim.body import Arena
 from beetle_sim.envs.mocap import MocapParams, MotionCapture
 from beetle_sim.envs.path import Path
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ, AntennaStimulus, ElytraStimulus
+from beetle_sim.validation import check_range
 
 GOAL_RADIUS_MM = 40.0
 """Origin and destination circles, 40 mm radius (2.4)."""
@@ -74,9 +75,7 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for name in ("progress", "path_distance", "success", "left_floor", "stimulation"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"reward weight {name} must be a finite number, got {value!r}")
+            check_range(f"RewardWeights.{name}", getattr(self, name), -1e6, 1e6)
 
 
 def _wrap(angle):
@@ -124,10 +123,7 @@ class SinePathEnv(gym.Env):
         backend: str = "physics",
         beetle: Beetle | None = None,
     ):
-        if isinstance(t_update, bool) or not isinstance(t_update, (int, float)) or not math.isfinite(t_update):
-            raise ValueError(f"t_update must be a number of seconds >= 0.5, got {t_update!r}")
-        if not 0.5 <= t_update <= 60.0:
-            raise ValueError(f"t_update must be in [0.5, 60] s, got {t_update}")
+        check_range("t_update", t_update, 0.5, 60)
         if action_type not in ("discrete", "continuous"):
             raise ValueError(f"action_type must be 'discrete' or 'continuous', got {action_type!r}")
         if backend not in ("physics", "reduced"):
@@ -142,8 +138,7 @@ class SinePathEnv(gym.Env):
             ("lookahead_mm", lookahead_mm, 1.0, 1000.0),
             ("start_heading_sd_deg", start_heading_sd_deg, 0.0, 180.0),
         ):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-                raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
+            check_range(name, value, low, high)
         if isinstance(population_size, bool) or not isinstance(population_size, int) or population_size < 1:
             raise ValueError(f"population_size must be an integer >= 1, got {population_size!r}")
 

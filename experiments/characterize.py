@@ -27,6 +27,7 @@ from beetle_sim.characterization import (
     CharacterizationResult,
     run_characterization,
 )
+from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.reference import load_table_s1
 
 
@@ -44,11 +45,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 
 
 def _plot(result: CharacterizationResult, rows: list[dict], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     paper = load_table_s1()
     paths = []
     t = np.arange(-round(TRACE_BEFORE_S * TRACE_HZ), round(TRACE_AFTER_S * TRACE_HZ)) / TRACE_HZ
@@ -72,10 +69,7 @@ def _plot(result: CharacterizationResult, rows: list[dict], out: Path) -> list[P
         ax.legend(fontsize=7)
     axes[0].set_ylabel("angular speed (deg/s), CCW +")
     fig.suptitle("Fig. 1D / S2 (simulated): angular speed around antenna stimulation, mean ± SD", fontsize=10)
-    fig.tight_layout()
-    paths.append(out / "fig1d_angular_speed.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(save(fig, out / "fig1d_angular_speed.png", dpi=120))
 
     fig, ax = plt.subplots(figsize=(6, 4))
     centres = np.array([(low + high) / 2 for low, high in FREQUENCY_BINS_HZ])
@@ -107,10 +101,7 @@ def _plot(result: CharacterizationResult, rows: list[dict], out: Path) -> list[P
     ax.set_ylabel("turning angle (deg), left turn +")
     ax.set_title("Fig. 1E: turning angle vs frequency, mean ± SD", fontsize=10)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    paths.append(out / "fig1e_turning_angle.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(save(fig, out / "fig1e_turning_angle.png", dpi=120))
 
     fig, ax = plt.subplots(figsize=(6, 3.8))
     if result.speed_traces:
@@ -123,10 +114,7 @@ def _plot(result: CharacterizationResult, rows: list[dict], out: Path) -> list[P
     ax.set_ylabel("speed (mm/s)")
     ax.set_title("Fig. 1F (simulated): forward speed around elytra stimulation, mean ± SD", fontsize=10)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    paths.append(out / "fig1f_forward_speed.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(save(fig, out / "fig1f_forward_speed.png", dpi=120))
     return paths
 
 

@@ -6,35 +6,17 @@ from pathlib import Path
 
 import numpy as np
 
-from beetle_sim.body import Arena
 from beetle_sim.envs.path import Path as TaskPath
 from beetle_sim.experiments.analysis import analysed, load_paper_table_s2, pair_records
+from beetle_sim.experiments.plotting import draw_sheet, pyplot, save
 from beetle_sim.experiments.protocol import KPS, T_UPDATES
 
 KP_COLORS = {0.25: "tab:red", 0.5: "tab:green", 0.75: "tab:blue"}
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _floor(ax, path: TaskPath) -> None:
-    arena = Arena()
-    ax.add_patch(
-        _plt().Rectangle(
-            (-arena.length_mm / 2, -arena.width_mm / 2),
-            arena.length_mm,
-            arena.width_mm,
-            fill=False,
-            ec="0.6",
-            lw=0.8,
-        )
-    )
+def draw_path(ax, path: TaskPath) -> None:
+    """The sheet, the path and equal axes over the whole floor."""
+    draw_sheet(ax)
     ax.plot(path.points[:, 0], path.points[:, 1], color="k", lw=1.5)
     ax.set_aspect("equal")
     ax.set_xlim(-610, 610)
@@ -47,31 +29,27 @@ def _xy(record: dict) -> np.ndarray:
 
 
 def fig2d(records: list[dict], out: Path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     path = TaskPath.sine()
     wins = [r for r in analysed(records) if r["success"]]
     fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
     for r in wins:
         xy = _xy(r)
         axes[0].plot(xy[:, 0], xy[:, 1], color="0.6", lw=0.5)
-    _floor(axes[0], path)
+    draw_path(axes[0], path)
     axes[0].set_title(f"Fig. 2D (simulated): {len(wins)} successful trajectories", fontsize=10)
     points = np.concatenate([_xy(r) for r in wins]) if wins else np.zeros((0, 2))
     axes[1].hist2d(points[:, 0], points[:, 1], bins=[120, 60], range=[[-600, 600], [-300, 300]], cmap="magma_r")
-    _floor(axes[1], path)
+    draw_path(axes[1], path)
     axes[1].set_title("position heatmap of successful navigations", fontsize=10)
     for ax in axes:
         ax.set_xlabel("x (mm)")
     axes[0].set_ylabel("y (mm)")
-    fig.tight_layout()
-    target = out / "fig2d_trajectories.png"
-    fig.savefig(target, dpi=110)
-    plt.close(fig)
-    return target
+    return save(fig, out / "fig2d_trajectories.png", dpi=110)
 
 
 def fig3a(records: list[dict], out: Path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     path = TaskPath.sine()
     fig, axes = plt.subplots(3, 3, figsize=(13, 7), sharex=True, sharey=True)
     kept = analysed(records)
@@ -82,19 +60,15 @@ def fig3a(records: list[dict], out: Path) -> Path:
             for r in trials:
                 xy = _xy(r)
                 ax.plot(xy[:, 0], xy[:, 1], color=KP_COLORS[kp] if r["success"] else "0.75", lw=0.6)
-            _floor(ax, path)
+            draw_path(ax, path)
             wins = sum(r["success"] for r in trials)
             ax.set_title(f"Kp {kp}, t_update {t_update} s: {wins}/{len(trials)} reached", fontsize=9)
     fig.suptitle("Fig. 3A (simulated): trajectories per pair (grey: failed)", fontsize=11)
-    fig.tight_layout()
-    target = out / "fig3a_pairs.png"
-    fig.savefig(target, dpi=100)
-    plt.close(fig)
-    return target
+    return save(fig, out / "fig3a_pairs.png", dpi=100)
 
 
 def fig3b_e(rows: list[dict], stats: dict, out: Path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     paper = {(r["kp"], r["t_update_s"]): r for r in load_paper_table_s2()}
     panels = (
         ("success_rate_pct", None, "success rate (%)", None),
@@ -138,15 +112,11 @@ def fig3b_e(rows: list[dict], stats: dict, out: Path) -> Path:
         ha="center",
         fontsize=8,
     )
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    target = out / "fig3b_e_bars.png"
-    fig.savefig(target, dpi=110)
-    plt.close(fig)
-    return target
+    return save(fig, out / "fig3b_e_bars.png", dpi=110, rect=(0, 0.04, 1, 1))
 
 
 def fig3f(records: list[dict], out: Path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.8))
     bins = np.arange(9.5, 41.5, 1.0)
     for kp in KPS:
@@ -164,15 +134,11 @@ def fig3f(records: list[dict], out: Path) -> Path:
     ax.set_ylabel("fraction of steering stimuli")
     ax.set_title("Fig. 3F (simulated): steering frequencies per Kp", fontsize=10)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    target = out / "fig3f_frequencies.png"
-    fig.savefig(target, dpi=110)
-    plt.close(fig)
-    return target
+    return save(fig, out / "fig3f_frequencies.png", dpi=110)
 
 
 def figs4(records: list[dict], out: Path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     wins = [r for r in analysed(records) if r["success"]]
     fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
     for kp in KPS:
@@ -213,15 +179,11 @@ def figs4(records: list[dict], out: Path) -> Path:
         ax.set_xticks(range(3), [f"{t} s" for t in T_UPDATES])
         ax.set_xlabel("t_update")
         ax.set_title(f"S4{'B' if 'distance' in key else 'C'}: {label}, every 500 ms", fontsize=10)
-    fig.tight_layout()
-    target = out / "figs4_turning_distance_speed.png"
-    fig.savefig(target, dpi=110)
-    plt.close(fig)
-    return target
+    return save(fig, out / "figs4_turning_distance_speed.png", dpi=110)
 
 
 def figs5(records: list[dict], out: Path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     kept = analysed(records)
     trials = sorted({r["trial"] for r in records})
     success = [
@@ -245,11 +207,7 @@ def figs5(records: list[dict], out: Path) -> Path:
         ax.set_xlabel("trial index within a beetle's session")
         ax.set_ylabel(label)
     fig.suptitle("Fig. S5 (simulated): success and responses across a session", fontsize=11)
-    fig.tight_layout()
-    target = out / "figs5_attenuation.png"
-    fig.savefig(target, dpi=110)
-    plt.close(fig)
-    return target
+    return save(fig, out / "figs5_attenuation.png", dpi=110)
 
 
 def all_figures(records: list[dict], rows: list[dict], stats: dict, out: Path) -> list[Path]:

@@ -11,6 +11,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from beetle_sim.experiments import analysis, figures, report
+from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.experiments.protocol import SweepConfig, TrialRunner, TrialSpec
 from beetle_sim.experiments.sweep import run_sweep
 from beetle_sim.response import ResponseParams
@@ -187,12 +188,12 @@ def run_trial_cmd(args: argparse.Namespace) -> dict:
     wall = time.perf_counter() - started
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "trial.json").write_text(json.dumps(record) + "\n")
-    plt = figures._plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.2))
     xy = np.asarray(record["trajectory_xy"])
     ax.plot(xy[:, 0], xy[:, 1], color="tab:blue", lw=1.2, label="beetle (filtered)")
     path = runner.env(spec.t_update, spec.reverse).path
-    figures._floor(ax, path)
+    figures.draw_path(ax, path)
     for centre, color in ((path.origin_mm, "tab:green"), (path.destination_mm, "tab:red")):
         ax.add_patch(plt.Circle(centre, 40.0, color=color, alpha=0.3))
     ax.set_title(
@@ -201,9 +202,7 @@ def run_trial_cmd(args: argparse.Namespace) -> dict:
         fontsize=10,
     )
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(args.out / "trajectory.png", dpi=120)
-    plt.close(fig)
+    save(fig, args.out / "trajectory.png", dpi=120)
     print(
         f"beetle {args.beetle_id}: {record['outcome']} in {record['navigation_time_s']:.1f} s, tracking error "
         f"{record['tracking_error_mm']:.2f} mm, {record['control_effort']} stimuli "

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from beetle_sim.body import Arena, SimOptions
+from beetle_sim.experiments.plotting import draw_sheet, pyplot, save
 from beetle_sim.gait import Drive
 from beetle_sim.walker import Pose, Walker, summarize, window_speed
 
@@ -50,24 +51,9 @@ def write_csv(pose: Pose, path: Path) -> None:
 
 
 def plot_path(pose: Pose, path: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    arena = Arena()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    ax.add_patch(
-        plt.Rectangle(
-            (-arena.length_mm / 2, -arena.width_mm / 2),
-            arena.length_mm,
-            arena.width_mm,
-            fill=False,
-            ec="0.6",
-            lw=1,
-            label="Styrofoam sheet",
-        )
-    )
+    draw_sheet(ax, label="Styrofoam sheet", lw=1)
     ax.plot(pose.x_mm, pose.y_mm, color="tab:blue", lw=1.2, label="thorax path")
     ax.plot(pose.x_mm[0], pose.y_mm[0], "o", color="tab:green", label="start")
     ax.plot(pose.x_mm[-1], pose.y_mm[-1], "s", color="tab:red", label="end")
@@ -80,9 +66,7 @@ def plot_path(pose: Pose, path: Path, title: str) -> None:
     ax.set_ylabel("y (mm)")
     ax.set_title(title, fontsize=10)
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)
 
 
 def run(args: argparse.Namespace) -> dict:

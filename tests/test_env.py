@@ -147,12 +147,15 @@ def test_default_path_is_the_papers_sine():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"t_update": 0.2}, r"t_update must be in \[0.5, 60\] s, got 0.2"),
+        ({"t_update": 0.2}, r"t_update must be in \[0.5, 60\], got 0.2"),
         ({"t_update": float("nan")}, "t_update must be"),
         ({"action_type": "joystick"}, "action_type must be 'discrete' or 'continuous', got 'joystick'"),
         ({"render_mode": "human"}, "render_mode must be None or 'rgb_array'"),
         ({"lookahead_mm": -5.0}, r"lookahead_mm must be in \[1.0, 1000.0\]"),
-        ({"reward_weights": {"progress": float("inf")}}, "reward weight progress must be a finite number"),
+        (
+            {"reward_weights": {"progress": float("inf")}},
+            r"RewardWeights.progress must be in \[-1000000.0, 1000000.0\], got inf",
+        ),
     ],
 )
 def test_bad_kwargs_raise_clear_errors(kwargs, message):
