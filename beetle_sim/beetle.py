@@ -33,6 +33,11 @@ class Motion:
     turn_drive: np.ndarray
 
 
+BACKENDS = ("physics", "reduced")
+"""How the body is simulated: the MuJoCo hexapod (default), or the reduced planar kinematics
+driven by the calibrated drive -> motion map (``beetle_sim.reduced``), for fast RL."""
+
+
 class Beetle:
     """One virtual beetle (by population seed and id) with its session state, on the floor."""
 
@@ -85,3 +90,21 @@ class Beetle:
         pose = self.walker.advance(forward, turn)
         self.session.recover_to(self.cns.trial_start_clock_s + self.cns.time_s, self.params)
         return Motion(pose, yaw, speed, forward, turn)
+
+
+def make_beetle(
+    backend: str = "physics",
+    population_seed: int = 0,
+    params: ResponseParams | None = None,
+    drive_map: DriveMap | None = None,
+) -> Beetle:
+    """A beetle on the named body backend; both share the response model and the drive map."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be 'physics' or 'reduced', got {backend!r}")
+    walker = None
+    if backend == "reduced":
+        from beetle_sim.reduced import ReducedBody
+
+        drive_map = drive_map or load_drive_map()
+        walker = ReducedBody(drive_map)
+    return Beetle(population_seed=population_seed, params=params, drive_map=drive_map, walker=walker)

@@ -240,11 +240,11 @@ _WORKER_BEETLE = None
 
 def _worker_run(args) -> CharacterizationResult:
     global _WORKER_BEETLE
-    protocol, params, drive_map, beetle_id, population_seed, seed = args
+    protocol, params, drive_map, backend, beetle_id, population_seed, seed = args
     if _WORKER_BEETLE is None:
-        from beetle_sim.beetle import Beetle
+        from beetle_sim.beetle import make_beetle
 
-        _WORKER_BEETLE = Beetle(population_seed=population_seed, params=params, drive_map=drive_map)
+        _WORKER_BEETLE = make_beetle(backend, population_seed, params, drive_map)
     return characterize_beetle(protocol, _WORKER_BEETLE, beetle_id, population_seed, seed)
 
 
@@ -271,7 +271,8 @@ def run_characterization(
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    jobs = [(protocol, beetle.params, beetle.drive_map, bid, population_seed, seed) for bid in ids]
+    backend = beetle.walker.backend
+    jobs = [(protocol, beetle.params, beetle.drive_map, backend, bid, population_seed, seed) for bid in ids]
     context = multiprocessing.get_context("spawn")  # MuJoCo state is not fork-safe to share
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
         for done, part in enumerate(pool.map(_worker_run, jobs), 1):

@@ -23,12 +23,23 @@ from beetle_sim.drive_map import DriveMap, project_to_diamond
 from beetle_sim.gait import GaitParams
 from beetle_sim.walker import Pose
 
+REDUCED_DT_S = 0.01
+"""The reduced body's step: the capture rate (100 Hz, 2.4). The map gives steady motion, so a finer
+step only refines the Euler integration of the pose (< 0.5 % of a turn; tests/test_reduced.py
+holds the agreement with the physics at this step)."""
+
 
 class ReducedBody:
     """Planar unicycle kinematics driven by the calibrated drive -> motion map."""
 
+    backend = "reduced"
+
     def __init__(
-        self, drive_map: DriveMap, dt: float = 0.002, gait: GaitParams | None = None, anatomy: Anatomy | None = None
+        self,
+        drive_map: DriveMap,
+        dt: float = REDUCED_DT_S,
+        gait: GaitParams | None = None,
+        anatomy: Anatomy | None = None,
     ):
         grid = drive_map.meta.get("grid")
         if not grid:

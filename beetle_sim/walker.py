@@ -40,6 +40,8 @@ def quat_heading(quat: np.ndarray) -> np.ndarray:
 class Walker:
     """One simulated beetle walking on the Styrofoam sheet."""
 
+    backend = "physics"
+
     def __init__(
         self,
         anatomy: Anatomy | None = None,

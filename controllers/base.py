@@ -16,6 +16,8 @@ class Controller(Protocol):
     """Maps observations of ``BeetleSim/SinePath-v0`` (continuous action space) to actions."""
 
     name: str
+    action_type: str
+    """The env action space it acts in: "continuous" (turn, thrust) or "discrete" (16 actions)."""
 
     def reset(self) -> None: ...
 

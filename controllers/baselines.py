@@ -27,6 +27,7 @@ class NoStimulation:
     """Never stimulates: the beetle walks on its own."""
 
     name = "none"
+    action_type = "continuous"
 
     def reset(self) -> None:
         pass
@@ -40,6 +41,7 @@ class RandomController:
     frequency; seeded, so runs reproduce."""
 
     name = "random"
+    action_type = "continuous"
 
     def __init__(self, seed: int = 0):
         self.seed = seed

@@ -45,6 +45,8 @@ def carrot(path: Path, xy_mm, radius_mm: float) -> tuple[np.ndarray, float]:
 class PController:
     """The proportional controller with gain ``kp`` (Hz per degree of orientation error)."""
 
+    action_type = "continuous"
+
     def __init__(
         self,
         path: Path,

@@ -18,7 +18,7 @@ from typing import ClassVar
 import gymnasium as gym
 import numpy as np
 
-from beetle_sim.beetle import Beetle
+from beetle_sim.beetle import BACKENDS, Beetle, make_beetle
 from beetle_sim.body import Arena
 from beetle_sim.envs.mocap import MocapParams, MotionCapture
 from beetle_sim.envs.path import Path
@@ -33,6 +33,8 @@ DISCRETE_FREQUENCIES_HZ = (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0)
 """Antenna frequencies of the discrete action space, over the paper's 10-40 Hz."""
 CONTINUOUS_DEADZONE = 0.1
 """|turn| below this stimulates no antenna in the continuous action space."""
+UNILATERAL_LIMIT = 15
+"""The paper excluded trials with this many consecutive stimuli on one antenna (2.5)."""
 
 OBSERVATION: tuple[tuple[str, str, float], ...] = (
     ("x", "mm, floor frame", 600.0),
@@ -53,10 +55,14 @@ OBSERVATION: tuple[tuple[str, str, float], ...] = (
     ("last_left_antenna", "1 if it was the left antenna", 1.0),
     ("last_right_antenna", "1 if it was the right antenna", 1.0),
     ("last_frequency", "Hz of the last antenna stimulus (0 if none)", 40.0),
+    ("unilateral_run", "consecutive stimuli on the last-stimulated antenna", float(UNILATERAL_LIMIT)),
 )
 """Observation components in order: (name, unit, scale); the value is quantity / scale."""
 OBS_INDEX = {name: k for k, (name, _, _) in enumerate(OBSERVATION)}
 OBS_BOUND = 10.0
+
+
+REWARD_TERMS = ("progress", "path_distance", "success", "left_floor", "stimulation", "unilateral")
 
 
 @dataclass(frozen=True)
@@ -72,9 +78,12 @@ class RewardWeights:
     """Penalty for leaving the sheet."""
     stimulation: float = 0.01
     """Cost per stimulus delivered."""
+    unilateral: float = 10.0
+    """Penalty, once, when the run on one antenna reaches UNILATERAL_LIMIT: the replication
+    protocol excludes such a trial (2.5), so for the experiment it is lost like a failure."""
 
     def __post_init__(self) -> None:
-        for name in ("progress", "path_distance", "success", "left_floor", "stimulation"):
+        for name in REWARD_TERMS:
             check_range(f"RewardWeights.{name}", getattr(self, name), -1e6, 1e6)
 
 
@@ -93,6 +102,9 @@ class _Trial:
     last_kind: str = "none"
     last_frequency_hz: float = 0.0
     last_stimulus_s: float = -math.inf
+    run_side: str = ""
+    run_count: int = 0
+    """Consecutive stimuli on antenna ``run_side``, counted as the exclusion rule counts them."""
     arc_mm: float = 0.0
     done: bool = False
 
@@ -126,7 +138,7 @@ class SinePathEnv(gym.Env):
         check_range("t_update", t_update, 0.5, 60)
         if action_type not in ("discrete", "continuous"):
             raise ValueError(f"action_type must be 'discrete' or 'continuous', got {action_type!r}")
-        if backend not in ("physics", "reduced"):
+        if backend not in BACKENDS:
             raise ValueError(f"backend must be 'physics' or 'reduced', got {backend!r}")
         if backend == "reduced" and render_mode is not None:
             raise ValueError("render_mode needs the physics backend (the reduced one has no body to draw)")
@@ -162,13 +174,7 @@ class SinePathEnv(gym.Env):
         self.render_mode = render_mode
         self.render_size = render_size
         self.backend = backend
-        if beetle is None and backend == "reduced":
-            from beetle_sim.drive_map import load_drive_map
-            from beetle_sim.reduced import ReducedBody
-
-            drive_map = load_drive_map()
-            beetle = Beetle(population_seed=population_seed, drive_map=drive_map, walker=ReducedBody(drive_map))
-        self.beetle = beetle or Beetle(population_seed=population_seed)
+        self.beetle = beetle or make_beetle(backend, population_seed)
         self._sample_every = max(1, round(1.0 / (self.mocap_params.rate_hz * self.beetle.walker.dt)))
 
         if action_type == "discrete":
@@ -251,6 +257,7 @@ class SinePathEnv(gym.Env):
                 min(t.time_s - t.last_stimulus_s, 10.0),
                 *kinds,
                 t.last_frequency_hz,
+                t.run_count,
             ]
         )
         self.carrot_mm = ahead
@@ -313,6 +320,9 @@ class SinePathEnv(gym.Env):
             t.last_kind = stimulus.side.value if isinstance(stimulus, AntennaStimulus) else "elytra"
             t.last_frequency_hz = stimulus.frequency_hz if isinstance(stimulus, AntennaStimulus) else 0.0
             t.last_stimulus_s = t.time_s
+            side = t.last_kind if t.last_kind in ("left", "right") else ""
+            t.run_count = (t.run_count + 1 if side == t.run_side else 1) if side else 0
+            t.run_side = side
         else:
             t.last_kind, t.last_frequency_hz = "none", 0.0
 
@@ -365,6 +375,7 @@ class SinePathEnv(gym.Env):
             "success": w.success if outcome == "reached" else 0.0,
             "left_floor": -w.left_floor if outcome == "left_floor" else 0.0,
             "stimulation": -w.stimulation if stimulus is not None else 0.0,
+            "unilateral": -w.unilateral if stimulus is not None and t.run_count == UNILATERAL_LIMIT else 0.0,
         }
         t.arc_mm = new_arc
         reward = float(sum(terms.values()))
@@ -393,8 +404,7 @@ class SinePathEnv(gym.Env):
             "true_pose": true_pose,
             "drive": drive,
             "stimulus": stimulus,
-            "reward_terms": reward_terms
-            or dict.fromkeys(("progress", "path_distance", "success", "left_floor", "stimulation"), 0.0),
+            "reward_terms": reward_terms or dict.fromkeys(REWARD_TERMS, 0.0),
             "lost_frame_fraction": self.mocap.lost_frame_fraction,
             "unstable": unstable,
             "session": self.beetle.session.to_dict(),

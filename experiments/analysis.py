@@ -175,7 +175,7 @@ def frequency_summary(records: list[dict]) -> dict[float, dict]:
             "n": len(f),
             "median_hz": float(np.median(f)) if len(f) else math.nan,
             "mean_hz": float(f.mean()) if len(f) else math.nan,
-            "skewness": float(stats.skew(f)) if len(f) > 2 else math.nan,
+            "skewness": float(stats.skew(f)) if len(f) > 2 and np.ptp(f) > 0 else math.nan,  # none if constant
             "share_at_10_hz": float(np.mean(f <= 10.0)) if len(f) else math.nan,
             "share_at_40_hz": float(np.mean(f >= 40.0)) if len(f) else math.nan,
         }

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from beetle_sim.beetle import Beetle
+from beetle_sim.beetle import make_beetle
 from beetle_sim.characterization import (
     FREQUENCY_BINS_HZ,
     TRACE_AFTER_S,
@@ -40,6 +40,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="schedules and free behaviour")
     p.add_argument("--population", type=int, default=0, help="population seed: which beetles")
     p.add_argument("--workers", type=int, default=2, help="processes (beetles run in parallel)")
+    p.add_argument("--backend", default="physics", help="physics (default) or reduced (planar kinematics)")
     p.add_argument("--out", type=Path, default=Path("out/characterize"), help="output folder")
     p.set_defaults(run=run)
 
@@ -135,7 +136,7 @@ def run(args: argparse.Namespace) -> dict:
     if not 1 <= args.workers <= 64:
         raise ValueError(f"--workers must be in [1, 64], got {args.workers}")
     started = time.perf_counter()
-    beetle = Beetle(population_seed=args.population)
+    beetle = make_beetle(args.backend, args.population)
     with tqdm(total=protocol.beetles, desc="characterize", unit="beetle", disable=None) as bar:
         result = run_characterization(
             protocol,

@@ -11,9 +11,20 @@ import json
 import sys
 from collections.abc import Callable, Sequence
 
-from beetle_sim.experiments import assets_cmd, bench, characterize, fit_cmd, render_cmd, sweep_cmd, walk
+from beetle_sim.experiments import (
+    assets_cmd,
+    bench,
+    characterize,
+    evaluate,
+    fit_cmd,
+    render_cmd,
+    sweep_cmd,
+    train,
+    validate,
+    walk,
+)
 
-COMMANDS = (sweep_cmd, walk, characterize, fit_cmd, render_cmd, bench, assets_cmd)
+COMMANDS = (sweep_cmd, train, evaluate, validate, walk, characterize, fit_cmd, render_cmd, bench, assets_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

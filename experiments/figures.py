@@ -121,6 +121,8 @@ def fig3f(records: list[dict], out: Path) -> Path:
     bins = np.arange(9.5, 41.5, 1.0)
     for kp in KPS:
         f = [v for r in analysed(records) if r["kp"] == kp for v in r["frequencies_hz"]]
+        if not f:  # a density of nothing is undefined
+            continue
         ax.hist(
             f,
             bins=bins,
@@ -144,6 +146,8 @@ def figs4(records: list[dict], out: Path) -> Path:
     for kp in KPS:
         mine = [r for r in wins if r["kp"] == kp]
         angles = [a for r in mine for a in r["turning_angles_deg"]]
+        if not angles:
+            continue
         axes[0].hist(
             angles,
             bins=np.arange(-90, 91, 5),

@@ -15,12 +15,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from beetle_sim.envs.sine_path import UNILATERAL_LIMIT
+
 KPS = (0.25, 0.50, 0.75)
 T_UPDATES = (1.0, 1.5, 2.0)
 PAIRS = tuple((kp, t) for t in T_UPDATES for kp in KPS)
 """The nine control-parameter pairs (2.4)."""
-UNILATERAL_LIMIT = 15
-"""Trials with this many consecutive stimuli on one antenna are excluded (2.5)."""
 MARKER_LOSS_LIMIT = 0.20
 """Trials whose markers were mis-tracked more than 20 % of the time are excluded (2.5)."""
 REST_S = 300.0
@@ -43,16 +43,27 @@ class SweepConfig:
     lookahead_mm: float = 60.0
     response_overrides: dict = field(default_factory=dict)
     """ResponseParams fields changed from the fitted model (sensitivity runs)."""
+    backend: str = "physics"
+    """The body: the MuJoCo hexapod, or the reduced planar kinematics (beetle_sim.reduced)."""
+    policy: str = ""
+    """A stable-baselines3 archive, for the ``policy`` controller (``beetle-sim evaluate``)."""
+    policy_sha256: str = ""
+    """Its content hash: a rerun with another file under the same name is refused."""
 
     def __post_init__(self) -> None:
         for name, low, high in (("beetles", 1, 10_000), ("trials", 1, 1000)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
                 raise ValueError(f"--{name} must be an integer in [{low}, {high}], got {value!r}")
+        from beetle_sim.beetle import BACKENDS
         from beetle_sim.controllers import CONTROLLERS
 
         if self.controller not in CONTROLLERS:
             raise ValueError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        if (self.controller == "policy") != bool(self.policy):
+            raise ValueError("a policy file goes with the 'policy' controller, and only with it (beetle-sim evaluate)")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -150,44 +161,55 @@ class TrialRunner:
     """Runs trials on one simulated beetle (one MuJoCo model) with the envs they need."""
 
     def __init__(self, config: SweepConfig):
-        from beetle_sim.beetle import Beetle
+        from beetle_sim.beetle import make_beetle
         from beetle_sim.response import load_response_params
 
         self.config = config
         params = load_response_params(**config.response_overrides)
-        self.beetle = Beetle(population_seed=config.population_seed, params=params)
+        self.beetle = make_beetle(config.backend, config.population_seed, params)
         self._envs = {}
+        self._policy = None
 
-    def env(self, t_update: float, reverse: bool):
+    def env(self, t_update: float, reverse: bool, action_type: str = "continuous"):
         from beetle_sim.envs.sine_path import SinePathEnv
 
-        key = (t_update, reverse)
+        key = (t_update, reverse, action_type)
         if key not in self._envs:
             self._envs[key] = SinePathEnv(
-                t_update=t_update, action_type="continuous", reverse=reverse, beetle=self.beetle
+                t_update=t_update,
+                action_type=action_type,
+                reverse=reverse,
+                backend=self.config.backend,
+                beetle=self.beetle,
             )
         return self._envs[key]
+
+    def controller(self, spec: TrialSpec, path):
+        """The configured controller for one trial (a policy is loaded once per runner)."""
+        from beetle_sim.controllers import make_controller
+
+        if self.config.controller == "policy":
+            if self._policy is None:
+                from beetle_sim.controllers.policy import PolicyController
+
+                self._policy = PolicyController(self.config.policy, expected_sha256=self.config.policy_sha256)
+            return self._policy
+        return make_controller(self.config.controller, path, kp=spec.kp, seed=spec.seed, **self._controller_kwargs())
 
     def run(self, spec: TrialSpec, session: dict | None) -> dict:
         """One trial; ``session`` is the beetle's state after its previous trial (None: new)."""
         from beetle_sim import __version__
-        from beetle_sim.controllers import make_controller
         from beetle_sim.response import SessionState
 
-        env = self.env(spec.t_update, spec.reverse)
+        probe = self.env(spec.t_update, spec.reverse)
+        controller = self.controller(spec, probe.path)
+        env = self.env(spec.t_update, spec.reverse, controller.action_type)
         if session is None:
             options = {"beetle_id": spec.beetle, "new_session": True}
         else:
             self.beetle.select(spec.beetle, new_session=True)
             self.beetle.session = SessionState.from_dict(session)
             options = {"beetle_id": spec.beetle, "new_session": False, "rest_s": REST_S}
-        controller = make_controller(
-            self.config.controller,
-            env.path,
-            kp=spec.kp,
-            seed=spec.seed,
-            **self._controller_kwargs(),
-        )
         started = time.perf_counter()
         obs, info = env.reset(seed=spec.seed, options=options)
         controller.reset()

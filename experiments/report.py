@@ -70,6 +70,15 @@ def report_md(config: dict, rows, stats, freq, checks, exclusions, figures: list
         f"{sweep_info['trial_compute_s']:.0f} s ({sweep_info['simulated_per_compute_s']:.0f} simulated s per second "
         f"per worker); the last invocation took {sweep_info['wall_s']:.0f} s wall on {sweep_info['workers']} workers.",
         "",
+        *(
+            [
+                f"The `{config['controller']}` controller does not use Kp: rows with the same t_update split its "
+                "trials by the design's Kp labels only (compare controllers by t_update: `beetle-sim compare`).",
+                "",
+            ]
+            if config["controller"] != "pcontroller"
+            else []
+        ),
         "**What was fitted, and what is predicted.** The response model was fitted to Table S1 (turning",
         "angle vs frequency) and the response figures (Fig. 1D rise, Fig. 1F elytra gain) only",
         "(`beetle-sim fit`). Nothing here was tuned to Table S2: every number below is a prediction of",

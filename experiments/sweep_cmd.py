@@ -25,6 +25,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--fixed-hz", type=float, default=25.0, help="frequency of the fixed-stimulus baseline")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--backend", default="physics", help="physics (default) or reduced (planar kinematics)")
     p.add_argument(
         "--vary",
         action="append",
@@ -42,6 +43,8 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     r.add_argument("--beetle-id", type=int, default=0)
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--reverse", action="store_true", help="run from the destination to the origin")
+    r.add_argument("--policy", default="", help="a trusted stable-baselines3 .zip, for --controller policy")
+    r.add_argument("--backend", default="physics", help="physics (default) or reduced")
     r.add_argument("--out", type=Path, default=Path("out/run"))
     r.set_defaults(run=run_trial_cmd)
 
@@ -88,7 +91,7 @@ def analyse(records: list[dict], config: SweepConfig, out: Path, sweep_info: dic
     }
 
 
-def _one_sweep(config: SweepConfig, out: Path, workers: int) -> tuple[list[dict], dict]:
+def one_sweep(config: SweepConfig, out: Path, workers: int) -> tuple[list[dict], dict]:
     total = config.beetles * config.trials
     started = time.perf_counter()
     with tqdm(total=total, desc=f"sweep {out.name}", unit="trial", disable=None) as bar:
@@ -115,8 +118,9 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         controller=args.controller,
         seed=args.seed,
         fixed_hz=args.fixed_hz,
+        backend=args.backend,
     )
-    records, info = _one_sweep(config, args.out, args.workers)
+    records, info = one_sweep(config, args.out, args.workers)
     result = analyse(records, config, args.out, info)
     print(
         f"{info['trials']} trials: this run took {info['wall_s']:.0f} s on {info['workers']} workers; the trials' own "
@@ -134,7 +138,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         for value in values:
             varied = replace(config, response_overrides={name: value})
             sub_out = args.out / "vary" / f"{name}={value:g}"
-            sub_records, sub_info = _one_sweep(varied, sub_out, args.workers)
+            sub_records, sub_info = one_sweep(varied, sub_out, args.workers)
             sub = analyse(sub_records, varied, sub_out, sub_info)
             sensitivity.append(
                 {
@@ -179,7 +183,14 @@ def run_trial_cmd(args: argparse.Namespace) -> dict:
 
     if args.kp <= 0 or args.kp > 10:
         raise ValueError(f"--kp must be in (0, 10], got {args.kp}")
-    config = SweepConfig(beetles=args.beetle_id + 1, trials=1, controller=args.controller, seed=args.seed)
+    config = SweepConfig(
+        beetles=args.beetle_id + 1,
+        trials=1,
+        controller=args.controller,
+        seed=args.seed,
+        backend=args.backend,
+        policy=args.policy,
+    )
     runner = TrialRunner(config)
     seed = int(np.random.SeedSequence([args.seed, args.beetle_id, 0]).generate_state(1)[0])
     spec = TrialSpec(args.beetle_id, 0, args.kp, args.t_update, args.reverse, seed)

@@ -15,6 +15,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import beetle_sim  # noqa: F401  (registers the env)
 from beetle_sim.envs import OBSERVATION, SinePathEnv
+from beetle_sim.envs.sine_path import OBS_INDEX
 
 ENV_ID = "BeetleSim/SinePath-v0"
 
@@ -104,10 +105,26 @@ def test_reward_is_the_sum_of_its_named_terms(env):
             "success",
             "left_floor",
             "stimulation",
+            "unilateral",
         }
         assert reward == pytest.approx(sum(info["reward_terms"].values()), abs=1e-12)
         if terminated or truncated:
             break
+
+
+def test_a_unilateral_run_is_observed_and_penalised_once_at_the_exclusion_limit():
+    env = SinePathEnv(backend="reduced", max_time_s=120.0, reward_weights={"left_floor": 0.0})
+    obs, _ = env.reset(seed=3)
+    run = OBSERVATION[OBS_INDEX["unilateral_run"]][2]
+    penalties, counts = [], []
+    for action in [2, 0, 9, *([2] * 16), 1, 3]:  # left, none, right, 16 x left, elytra, left
+        obs, _, terminated, truncated, info = env.step(action)
+        penalties.append(info["reward_terms"]["unilateral"])
+        counts.append(round(float(obs[OBS_INDEX["unilateral_run"]]) * run))
+        if terminated or truncated:
+            break
+    assert counts[:4] == [1, 1, 1, 1] and counts[2 + 15] == 15 and counts[-2:] == [0, 1]
+    assert penalties.count(-10.0) == 1 and penalties[2 + 15] == -10.0
 
 
 def test_info_carries_true_state_and_stimuli_the_observation_does_not(env):

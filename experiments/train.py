@@ -1,0 +1,393 @@
+"""``beetle-sim train``: stable-baselines3 agents on the sine-path task, resumable.
+
+Training runs on ``ProtocolEnv`` (``beetle_sim.envs.session``): consecutive trials per beetle with
+attenuation carried on, t_update drawn from the paper's three, directions alternating, on the
+reduced backend by default and on beetles of population 1 (the sweep and ``evaluate`` use 0).
+
+``DIR`` receives ``config.json`` (the run's typed configuration, hyperparameters included),
+``checkpoints/`` (every ``--checkpoint-every`` steps, replay buffers too for SAC and DQN),
+``monitor/`` (per-env episode logs), ``tb/`` (TensorBoard), ``eval/`` (periodic deterministic
+evaluation on held-out beetles of population 2: ``evaluations.npz``, ``best_model.zip``) and the
+final ``model.zip``. Rerunning the same command resumes from the newest checkpoint; a larger
+``--timesteps`` trains on; other arguments are refused. A resumed run continues the same
+learning but not the same random stream as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import time
+import warnings
+import zipfile
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import get_type_hints
+
+from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
+from beetle_sim.envs.sine_path import OBSERVATION
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """stable-baselines3 PPO; ``n_steps`` per env. Episodes are ~30-120 decisions long."""
+
+    learning_rate: float = 3e-4
+    n_steps: int = 512
+    batch_size: int = 256
+    n_epochs: int = 10
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    net_arch: tuple[int, ...] = (64, 64)
+
+
+@dataclass(frozen=True)
+class A2CConfig:
+    learning_rate: float = 7e-4
+    n_steps: int = 16
+    gamma: float = 0.99
+    gae_lambda: float = 1.0
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    net_arch: tuple[int, ...] = (64, 64)
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    learning_rate: float = 3e-4
+    buffer_size: int = 200_000
+    learning_starts: int = 2_000
+    batch_size: int = 256
+    tau: float = 0.005
+    gamma: float = 0.99
+    train_freq: int = 1
+    gradient_steps: int = 1
+    net_arch: tuple[int, ...] = (64, 64)
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    learning_rate: float = 5e-4
+    buffer_size: int = 200_000
+    learning_starts: int = 2_000
+    batch_size: int = 128
+    gamma: float = 0.99
+    train_freq: int = 4
+    gradient_steps: int = 1
+    target_update_interval: int = 2_000
+    exploration_fraction: float = 0.2
+    exploration_final_eps: float = 0.05
+    net_arch: tuple[int, ...] = (64, 64)
+
+
+HYPERPARAMETERS = {"ppo": PPOConfig, "a2c": A2CConfig, "sac": SACConfig, "dqn": DQNConfig}
+ACTION_SPACES = {"ppo": ("discrete", "continuous"), "a2c": ("discrete", "continuous"), "sac": ("continuous",)}
+ACTION_SPACES["dqn"] = ("discrete",)
+OFF_POLICY = ("sac", "dqn")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    algo: str = "ppo"
+    action_space: str = ""
+    """Empty: the algorithm's first (discrete for PPO, A2C and DQN; continuous for SAC)."""
+    timesteps: int = 300_000
+    envs: int = 2
+    seed: int = 0
+    backend: str = "reduced"
+    population_seed: int = 1
+    eval_population_seed: int = 2
+    checkpoint_every: int = 25_000
+    eval_every: int = 25_000
+    eval_episodes: int = 24
+    hyperparameters: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from beetle_sim.beetle import BACKENDS
+
+        if self.algo not in ALGORITHMS:
+            raise ValueError(f"--algo must be one of {', '.join(ALGORITHMS)}, got {self.algo!r}")
+        allowed = ACTION_SPACES[self.algo]
+        if self.action_space and self.action_space not in allowed:
+            raise ValueError(
+                f"--action-space for {self.algo} must be one of {', '.join(allowed)}, got {self.action_space!r}"
+            )
+        if self.backend not in BACKENDS:
+            raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        for name, low, high in (
+            ("timesteps", 1, 10**9),
+            ("envs", 1, 64),
+            ("checkpoint_every", 1, 10**9),
+            ("eval_every", 1, 10**9),
+            ("eval_episodes", 1, 10_000),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ValueError(f"--{name.replace('_', '-')} must be an integer in [{low}, {high}], got {value!r}")
+
+    @property
+    def actions(self) -> str:
+        return self.action_space or ACTION_SPACES[self.algo][0]
+
+    def hyper(self):
+        """The algorithm's typed hyperparameters, with this run's overrides."""
+        return replace(HYPERPARAMETERS[self.algo](), **self.hyperparameters)
+
+    def identity(self) -> dict:
+        """What must match for a rerun to resume this run (everything but the step budget)."""
+        data = asdict(self)
+        data.pop("timesteps")
+        data["action_space"] = self.actions
+        data["hyperparameters"] = asdict(self.hyper())
+        return data
+
+
+def parse_overrides(algo: str, items: list[str]) -> dict:
+    """``--set name=value`` items, typed by the algorithm's config (``net_arch=128,128``)."""
+    if algo not in HYPERPARAMETERS:
+        raise ValueError(f"--algo must be one of {', '.join(ALGORITHMS)}, got {algo!r}")
+    config = HYPERPARAMETERS[algo]
+    types = get_type_hints(config)
+    names = [f.name for f in fields(config)]
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or name not in names:
+            raise ValueError(f"--set must be NAME=VALUE with NAME one of {', '.join(names)} for {algo}, got {item!r}")
+        kind = types[name]
+        try:
+            if kind is int:
+                value = int(text)
+            elif kind is float:
+                value = float(text)
+            else:  # tuple[int, ...]
+                value = tuple(int(v) for v in text.split(",") if v)
+        except ValueError as err:
+            raise ValueError(f"--set {name} must be a {getattr(kind, '__name__', kind)}, got {text!r}") from err
+        if isinstance(value, tuple) and (not value or min(value) < 1):
+            raise ValueError(f"--set {name} must be positive layer widths like 64,64, got {text!r}")
+        if isinstance(value, (int, float)) and not value >= 0:
+            raise ValueError(f"--set {name} must be >= 0, got {text!r}")
+        out[name] = value
+    return out
+
+
+def algorithm_kwargs(hyper) -> dict:
+    kwargs = asdict(hyper)
+    kwargs["policy_kwargs"] = {"net_arch": list(kwargs.pop("net_arch"))}
+    return kwargs
+
+
+def make_env_fn(config: TrainConfig, population_seed: int):
+    """A picklable env factory (stable-baselines3 builds each vector env's copy from it)."""
+    return _EnvFactory(config.actions, config.backend, population_seed)
+
+
+@dataclass(frozen=True)
+class _EnvFactory:
+    action_type: str
+    backend: str
+    population_seed: int
+
+    def __call__(self):
+        from beetle_sim.envs.session import ProtocolEnv
+
+        return ProtocolEnv(action_type=self.action_type, backend=self.backend, population_seed=self.population_seed)
+
+
+def latest_checkpoint(out: Path, algo: str) -> tuple[Path, int] | None:
+    best = None
+    for path in (out / "checkpoints").glob(f"{algo}_*_steps.zip"):
+        match = re.fullmatch(rf"{algo}_(\d+)_steps\.zip", path.name)
+        if match and (best is None or int(match.group(1)) > best[1]):
+            best = (path, int(match.group(1)))
+    return best
+
+
+def add_meta(path: Path, config: TrainConfig) -> None:
+    """Write beetle-sim's own entry into a saved archive (algorithm, action space, observation)."""
+    meta = {
+        "algo": config.algo,
+        "action_type": config.actions,
+        "observation": [name for name, _, _ in OBSERVATION],
+        "train_config": config.identity(),
+    }
+    with zipfile.ZipFile(path, "a") as archive:
+        if META_ENTRY not in archive.namelist():
+            archive.writestr(META_ENTRY, json.dumps(meta, indent=1))
+
+
+def prepare(config: TrainConfig, out: Path, command: str) -> None:
+    from beetle_sim import __version__
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "config.json"
+    record = json.loads(json.dumps({"config": config.identity(), "version": __version__}))
+    if path.is_file():
+        existing = json.loads(path.read_text())
+        if {k: existing.get(k) for k in record} != record:
+            raise ValueError(
+                f"{out} holds a training run with other arguments or version ({existing.get('config')}); "
+                "rerun with those (a larger --timesteps trains on), or choose another --out"
+            )
+    path.write_text(json.dumps({**record, "timesteps": config.timesteps, "command": command}, indent=1) + "\n")
+
+
+def train(config: TrainConfig, out: Path, progress_bar: bool = False, command: str = "") -> dict:
+    """Train (or resume training) into ``out``; returns a summary."""
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    prepare(config, out, command)
+    warnings.filterwarnings("ignore", "Training and eval env are not of the same type")
+    torch.set_num_threads(1)  # 64-unit MLPs: one thread is fastest and keeps runs repeatable
+    cls = algorithm_class(config.algo)
+    resume = latest_checkpoint(out, config.algo)
+    done_before = resume[1] if resume else 0
+    vec_cls = SubprocVecEnv if config.envs > 1 else DummyVecEnv
+    env = make_vec_env(
+        make_env_fn(config, config.population_seed),
+        n_envs=config.envs,
+        seed=config.seed + done_before,
+        vec_env_cls=vec_cls,
+        monitor_dir=str(out / "monitor"),
+        monitor_kwargs={"info_keywords": ("is_success",), "override_existing": not resume},
+    )
+    eval_env = make_vec_env(make_env_fn(config, config.eval_population_seed), n_envs=1, seed=10_000 + config.seed)
+    tb = str(out / "tb")
+    log = out / "eval" / "evaluations.npz"
+    if resume and log.is_file():  # the evaluation callback starts a new log: keep the old one
+        log.rename(log.with_name(f"evaluations_before_{done_before}.npz"))
+    if resume:
+        model = cls.load(str(resume[0]), env=env, device="cpu", tensorboard_log=tb)
+        buffer = out / "checkpoints" / f"{config.algo}_replay_buffer_{resume[1]}_steps.pkl"
+        if config.algo in OFF_POLICY and buffer.is_file():
+            model.load_replay_buffer(str(buffer))
+    else:
+        model = cls("MlpPolicy", env, seed=config.seed, device="cpu", tensorboard_log=tb, verbose=0,
+                    **algorithm_kwargs(config.hyper()))  # fmt: skip
+    callbacks = CallbackList(
+        [
+            CheckpointCallback(
+                save_freq=max(config.checkpoint_every // config.envs, 1),
+                save_path=str(out / "checkpoints"),
+                name_prefix=config.algo,
+                save_replay_buffer=config.algo in OFF_POLICY,
+            ),
+            EvalCallback(
+                eval_env,
+                n_eval_episodes=config.eval_episodes,
+                eval_freq=max(config.eval_every // config.envs, 1),
+                log_path=str(out / "eval"),
+                best_model_save_path=str(out / "eval"),
+                deterministic=True,
+                verbose=0,
+            ),
+        ]
+    )
+    remaining = config.timesteps - model.num_timesteps
+    started = time.perf_counter()
+    try:
+        if remaining > 0:
+            model.learn(
+                remaining,
+                callback=callbacks,
+                reset_num_timesteps=False,
+                tb_log_name=config.algo,
+                progress_bar=progress_bar,
+            )
+    except KeyboardInterrupt:  # keep what was learnt: the rerun resumes from here
+        steps = model.num_timesteps
+        model.save(out / "checkpoints" / f"{config.algo}_{steps}_steps.zip")
+        if config.algo in OFF_POLICY:
+            model.save_replay_buffer(out / "checkpoints" / f"{config.algo}_replay_buffer_{steps}_steps.pkl")
+        env.close()
+        raise
+    wall = time.perf_counter() - started
+    env.close()
+    final = out / "model.zip"
+    model.save(final)
+    add_meta(final, config)
+    best = out / "eval" / "best_model.zip"
+    if best.is_file():
+        add_meta(best, config)
+    return _summary(config, out, model.num_timesteps, done_before, wall)
+
+
+def _summary(config: TrainConfig, out: Path, steps: int, done_before: int, wall: float) -> dict:
+    import numpy as np
+
+    summary = {
+        "algo": config.algo,
+        "action_space": config.actions,
+        "timesteps": steps,
+        "resumed_from": done_before,
+        "wall_s": wall,
+        "steps_per_s": (steps - done_before) / max(wall, 1e-9),
+        "model": str(out / "model.zip"),
+    }
+    log = out / "eval" / "evaluations.npz"
+    if log.is_file():
+        data = np.load(log)
+        summary["eval_timesteps"] = data["timesteps"].tolist()
+        summary["eval_mean_reward"] = data["results"].mean(axis=1).round(3).tolist()
+        if "successes" in data and len(data["successes"]):
+            summary["eval_success_rate"] = data["successes"].mean(axis=1).round(3).tolist()
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+def register(sub, common: argparse.ArgumentParser) -> None:
+    d = TrainConfig()
+    p = sub.add_parser("train", parents=[common], help="train a stable-baselines3 agent on the sine-path task")
+    p.add_argument("--algo", choices=ALGORITHMS, default=d.algo)
+    p.add_argument("--action-space", choices=("discrete", "continuous"), default=d.action_space or None)
+    p.add_argument("--timesteps", type=int, default=d.timesteps, help="total env steps (decisions)")
+    p.add_argument("--envs", type=int, default=d.envs, help="vectorised envs (processes when > 1)")
+    p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--backend", default=d.backend, help="reduced (default, fast) or physics")
+    p.add_argument("--population", type=int, default=d.population_seed, help="population seed of training beetles")
+    p.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every, help="env steps")
+    p.add_argument("--eval-every", type=int, default=d.eval_every, help="env steps")
+    p.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a hyperparameter")
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None, help="show a progress bar")
+    bar.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--out", type=Path, required=True)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> dict:
+    config = TrainConfig(
+        algo=args.algo,
+        action_space=args.action_space or "",
+        timesteps=args.timesteps,
+        envs=args.envs,
+        seed=args.seed,
+        backend=args.backend,
+        population_seed=args.population,
+        checkpoint_every=args.checkpoint_every,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        hyperparameters=parse_overrides(args.algo, args.set),
+    )
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    command = "beetle-sim " + " ".join(sys.argv[1:])
+    summary = train(config, args.out, progress_bar=progress, command=command)
+    rates = summary.get("eval_success_rate") or [float("nan")]
+    print(
+        f"{config.algo} ({config.actions}): {summary['timesteps']} steps, {summary['wall_s']:.0f} s this run "
+        f"({summary['steps_per_s']:.0f} steps/s); last evaluation success {100 * rates[-1]:.0f} %; "
+        f"wrote {summary['model']}"
+    )
+    return summary

@@ -1,0 +1,147 @@
+"""Training with stable-baselines3, policy files, evaluation through the protocol and comparison."""
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from beetle_sim.controllers.policy import META_ENTRY, PolicyController, inspect_archive, load_policy
+from beetle_sim.envs.session import ProtocolEnv
+from beetle_sim.experiments.cli import main
+from beetle_sim.experiments.train import TrainConfig, parse_overrides
+from beetle_sim.model_files import assets_dir
+
+TINY_PPO = ["--set", "n_steps=128", "--set", "batch_size=64", "--set", "n_epochs=2"]
+TINY_RUN = ["--envs", "1", "--checkpoint-every", "256", "--eval-every", "256", "--eval-episodes", "2", "--no-progress"]
+
+
+def _json(capsys) -> dict:
+    return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def test_hyperparameters_are_typed_and_checked():
+    assert parse_overrides("ppo", ["learning_rate=1e-3", "n_steps=64", "net_arch=32,16"]) == {
+        "learning_rate": 1e-3,
+        "n_steps": 64,
+        "net_arch": (32, 16),
+    }
+    with pytest.raises(ValueError, match="NAME one of learning_rate"):
+        parse_overrides("ppo", ["buffer_size=10"])
+    with pytest.raises(ValueError, match="n_steps must be a int, got 'many'"):
+        parse_overrides("ppo", ["n_steps=many"])
+    with pytest.raises(ValueError, match="positive layer widths"):
+        parse_overrides("sac", ["net_arch=0"])
+    with pytest.raises(ValueError, match="--action-space for dqn must be one of discrete"):
+        TrainConfig(algo="dqn", action_space="continuous")
+    assert TrainConfig(algo="sac").actions == "continuous" and TrainConfig().actions == "discrete"
+
+
+def test_protocol_env_runs_beetles_through_consecutive_trials():
+    env = ProtocolEnv(trials_per_beetle=3, max_time_s=5.0)
+    env.reset(seed=0)
+    seen = []
+    for _ in range(7):
+        seen.append((env.beetle.beetle_id, env.env.t_update, env.env.path.origin_mm[0] < 0))
+        done = False
+        while not done:
+            _, _, terminated, truncated, info = env.step(1)
+            done = terminated or truncated
+        assert "is_success" in info
+        env.reset()
+    ids = [s[0] for s in seen]
+    assert ids[0] == ids[1] == ids[2] and ids[3] == ids[4] == ids[5]
+    assert [s[2] for s in seen[:4]] == [True, False, True, True]  # directions alternate within a beetle
+    assert {s[1] for s in seen} <= {1.0, 1.5, 2.0}
+    # The session carries on within a beetle: its stimulus count grows.
+    assert env.beetle.session.stimuli_delivered > 0
+
+
+def test_ppo_trains_writes_everything_and_resumes(tmp_path, capsys):
+    out = tmp_path / "ppo"
+    main(["train", "--algo", "ppo", "--timesteps", "512", *TINY_RUN, *TINY_PPO, "--out", str(out), "--json"])
+    first = _json(capsys)
+    assert first["timesteps"] == 512 and first["resumed_from"] == 0
+    for name in ("config.json", "model.zip", "summary.json", "eval/evaluations.npz", "eval/best_model.zip"):
+        assert (out / name).is_file(), name
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["ppo_256_steps.zip", "ppo_512_steps.zip"]
+    assert list((out / "monitor").glob("*.monitor.csv")) and any((out / "tb").rglob("events.out.tfevents*"))
+    config = json.loads((out / "config.json").read_text())
+    assert config["config"]["hyperparameters"]["n_steps"] == 128 and config["config"]["action_space"] == "discrete"
+    with zipfile.ZipFile(out / "model.zip") as archive:
+        assert json.loads(archive.read(META_ENTRY))["algo"] == "ppo"
+
+    # The same command with a larger budget resumes from the last checkpoint.
+    main(["train", "--algo", "ppo", "--timesteps", "768", *TINY_RUN, *TINY_PPO, "--out", str(out), "--json"])
+    second = _json(capsys)
+    assert second["resumed_from"] == 512 and second["timesteps"] == 768
+    assert (out / "eval" / "evaluations_before_512.npz").is_file()
+    # Other arguments into the same folder are refused.
+    with pytest.raises(SystemExit) as err:
+        main(["train", "--algo", "ppo", "--timesteps", "768", *TINY_RUN, "--set", "n_steps=64", "--out", str(out)])
+    assert err.value.code == 2
+    assert "holds a training run with other arguments" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("algo", "action_type"), [("sac", "continuous"), ("dqn", "discrete"), ("a2c", "discrete")])
+def test_other_algorithms_train_briefly_and_load_as_controllers(tmp_path, capsys, algo, action_type):
+    out = tmp_path / algo
+    extra = ["--set", "learning_starts=64", "--set", "batch_size=32"] if algo in ("sac", "dqn") else []
+    main(["train", "--algo", algo, "--timesteps", "256", *TINY_RUN, *extra, "--out", str(out), "--json"])
+    assert _json(capsys)["timesteps"] >= 256
+    controller = PolicyController(out / "model.zip")
+    assert controller.action_type == action_type and controller.meta["algo"] == algo
+    env = ProtocolEnv(action_type=action_type)
+    obs, _ = env.reset(seed=0)
+    env.step(controller.act(obs))
+
+
+def test_policy_files_that_are_not_sb3_archives_are_refused(tmp_path):
+    text = tmp_path / "policy.zip"
+    text.write_text("not a zip")
+    with pytest.raises(ValueError, match=r"not a stable-baselines3 archive \(not a zip file\)"):
+        inspect_archive(text)
+    bare = tmp_path / "bare.zip"
+    with zipfile.ZipFile(bare, "w") as archive:
+        archive.writestr("hello.txt", "hi")
+    with pytest.raises(ValueError, match=r"not a stable-baselines3 archive \(no data, policy\.pth entry\)"):
+        load_policy(bare)
+    with pytest.raises(ValueError, match="does not exist"):
+        load_policy(tmp_path / "missing.zip")
+
+
+def test_the_shipped_policy_loads_and_steers(tmp_path):
+    path = assets_dir() / "policies" / "ppo_sine_path.zip"
+    controller = PolicyController(path)
+    assert controller.action_type == "discrete" and controller.meta["algo"] == "ppo"
+    env = ProtocolEnv(action_type="discrete", population_seed=0)
+    obs, _ = env.reset(seed=0)
+    done, steps = False, 0
+    while not done:
+        obs, _, terminated, truncated, info = env.step(controller.act(obs))
+        done, steps = terminated or truncated, steps + 1
+    assert info["outcome"] in ("reached", "left_floor", "timeout") and steps > 5
+    assert np.isfinite(info["trajectory"]).all()
+
+
+def test_evaluate_and_compare_run_the_replication_protocol(tmp_path, capsys):
+    policy = assets_dir() / "policies" / "ppo_sine_path.zip"
+    small = ["--beetles", "1", "--trials", "3", "--workers", "1", "--backend", "reduced"]
+    main(["evaluate", "--policy", str(policy), *small, "--out", str(tmp_path / "ev"), "--json"])
+    evaluated = _json(capsys)
+    assert evaluated["trials"] == 3 and set(evaluated["by_t_update"]) == {"1.0", "1.5", "2.0", "all"}
+    for name in ("table_s2.csv", "comparison.md", "report.md", "summary.json"):
+        assert (tmp_path / "ev" / name).is_file(), name
+    assert "does not use Kp" in (tmp_path / "ev" / "report.md").read_text()
+    main(["sweep", *small, "--out", str(tmp_path / "pc"), "--json"])
+    capsys.readouterr()
+    folders = [str(tmp_path / "pc"), str(tmp_path / "ev")]
+    main(["compare", *folders, "--kp", "0.5", "--out", str(tmp_path / "cmp"), "--json"])
+    rows = _json(capsys)["rows"]
+    assert {r["controller"] for r in rows} == {"pcontroller (reduced) Kp 0.5", "policy ppo_sine_path.zip (reduced)"}
+    text = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "Fisher" in text and (tmp_path / "cmp" / "compare.csv").is_file()
+    # A folder that is not a finished run is refused clearly.
+    with pytest.raises(SystemExit):
+        main(["compare", str(tmp_path / "pc"), str(tmp_path / "cmp")])
+    assert "not a sweep or evaluate output folder" in capsys.readouterr().err
