@@ -5,7 +5,9 @@ times each; the median is reported. ``bare`` steps precomputed gait controls thr
 ``mujoco.rollout`` (MuJoCo alone, the ceiling); ``walk`` is the gait-driven walk, CPG included;
 ``env`` is ``BeetleSim/SinePath-v0`` at t_update 1 s under seeded random actions (response
 model, drive map, motion capture, observation and reward included; resets too); ``reduced`` is
-the same env on the reduced (planar-kinematics) backend.
+the reduced (planar-kinematics) backend as RL trains on it, ``BatchedReducedEnv`` stepping
+``BATCH_ENVS`` protocol-style sessions at once on the same core (``reduced_env_rtf``: simulated
+seconds of all of them per wall second); ``reduced_single`` is one ``SinePathEnv(backend="reduced")``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from mujoco import rollout
 from beetle_sim.gait import Drive
 from beetle_sim.walker import Walker
 
+BATCH_ENVS = 256
 BENCH_DRIVE = Drive(forward=0.6, turn=0.2)
 """A walking, gently turning beetle: all legs stepping, contacts changing."""
 
@@ -78,8 +81,25 @@ def _time_env(env, seconds: float) -> tuple[float, int, float]:
     return time.perf_counter() - t0, steps, simulated
 
 
+def _time_batched(env, seconds: float) -> tuple[float, float]:
+    """Step the batched reduced env with seeded random actions until ``seconds`` of simulated
+    time have passed over all its envs; return wall time and simulated seconds."""
+    rng = np.random.default_rng(0)
+    env.seed(0)
+    env.reset()
+    simulated = 0.0
+    t0 = time.perf_counter()
+    while simulated < seconds:
+        before, step = env.time.copy(), env.t_update.copy()
+        _, _, dones, infos = env.step(rng.integers(env.action_space.n, size=env.num_envs))
+        ended = [infos[e]["navigation_time_s"] - before[e] for e in np.flatnonzero(dones)]
+        simulated += float(step[~dones].sum()) + sum(ended)
+    return time.perf_counter() - t0, simulated
+
+
 def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
     """The benchmark itself; returns real-time factors and per-step times."""
+    from beetle_sim.envs.batched import BatchedReducedEnv
     from beetle_sim.envs.sine_path import SinePathEnv
 
     walker = Walker()
@@ -93,8 +113,10 @@ def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
     _time_env(env, 2.0)
     reduced = SinePathEnv(t_update=1.0, backend="reduced")
     _time_env(reduced, 2.0)
+    batched = BatchedReducedEnv(num_envs=BATCH_ENVS, t_updates=(1.0,), population_seed=0)
+    _time_batched(batched, 2.0 * BATCH_ENVS)
 
-    bare, walk, env_rtf, env_sps, reduced_rtf = [], [], [], [], []
+    bare, walk, env_rtf, env_sps, reduced_rtf, single_rtf = [], [], [], [], [], []
     for _ in range(repeats):
         bare.append(_time_bare(walker, start, control))
         walk.append(_time_walk(walker, seconds))
@@ -102,6 +124,8 @@ def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
         env_rtf.append(simulated / wall)
         env_sps.append(steps / wall)
         wall, steps, simulated = _time_env(reduced, 10 * seconds)
+        single_rtf.append(simulated / wall)
+        wall, simulated = _time_batched(batched, 1000 * seconds)
         reduced_rtf.append(simulated / wall)
     bare_s, walk_s = statistics.median(bare), statistics.median(walk)
     walk_rtf = seconds / walk_s
@@ -111,6 +135,9 @@ def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
         "env_overhead": 1.0 - statistics.median(env_rtf) / walk_rtf,
         "reduced_env_rtf": statistics.median(reduced_rtf),
         "reduced_vs_physics_env": statistics.median(reduced_rtf) / statistics.median(env_rtf),
+        "reduced_batch_envs": BATCH_ENVS,
+        "reduced_single_env_rtf": statistics.median(single_rtf),
+        "reduced_single_vs_physics_env": statistics.median(single_rtf) / statistics.median(env_rtf),
         "bare_rtf": seconds / bare_s,
         "walk_rtf": walk_rtf,
         "walk_vs_bare": bare_s / walk_s,
@@ -137,8 +164,12 @@ def run(args: argparse.Namespace) -> dict:
     env_line = f"{'env':<8}{result['env_rtf']:>16.1f}{'':>12}"
     print(f"{env_line}  ({result['env_steps_per_s']:.1f} env steps/s at t_update 1.0 s)")
     print(
-        f"{'reduced':<8}{result['reduced_env_rtf']:>16.1f}{'':>12}  (the env on the reduced backend, "
-        f"{result['reduced_vs_physics_env']:.1f}x the physics env)"
+        f"{'reduced':<8}{result['reduced_env_rtf']:>16.1f}{'':>12}  (the reduced backend batched, "
+        f"{BATCH_ENVS} envs on this core: {result['reduced_vs_physics_env']:.1f}x the physics env)"
+    )
+    print(
+        f"{'reduced1':<8}{result['reduced_single_env_rtf']:>16.1f}{'':>12}  (one reduced env alone: "
+        f"{result['reduced_single_vs_physics_env']:.1f}x the physics env)"
     )
     print(
         f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping; the sine-path env adds "

@@ -134,7 +134,7 @@ def load_run(folder: Path) -> tuple[str, dict, list[dict]]:
         raise ValueError(f"{folder} is unfinished ({len(records)} of {expected} trials): rerun its command first")
     label = config["controller"]
     if label == "policy":
-        label = f"policy {Path(config['policy']).name}"
+        label = f"policy {config['policy']}"
     if config.get("backend", "physics") != "physics":
         label += f" ({config['backend']})"
     return label, config, records

@@ -135,7 +135,8 @@ def fig3f(records: list[dict], out: Path) -> Path:
     ax.set_xlabel("stimulation frequency (Hz)")
     ax.set_ylabel("fraction of steering stimuli")
     ax.set_title("Fig. 3F (simulated): steering frequencies per Kp", fontsize=10)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     return save(fig, out / "fig3f_frequencies.png", dpi=110)
 
 
@@ -159,7 +160,8 @@ def figs4(records: list[dict], out: Path) -> Path:
         )
     axes[0].set_xlabel("induced turning angle (deg), left +")
     axes[0].set_title("S4A: turning angles", fontsize=10)
-    axes[0].legend(fontsize=7)
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(fontsize=7)
     width = 0.25
     for ax, key, label in (
         (axes[1], "distance_to_path_mm", "distance to path (mm)"),

@@ -100,6 +100,9 @@ class TrainConfig:
     """Empty: the algorithm's first (discrete for PPO, A2C and DQN; continuous for SAC)."""
     timesteps: int = 300_000
     envs: int = 2
+    vec: str = "subproc"
+    """How the envs run: ``subproc`` (one ProtocolEnv per process; any backend) or ``batched``
+    (``BatchedReducedEnv``: all envs stepped together in this process; reduced backend only)."""
     seed: int = 0
     backend: str = "reduced"
     population_seed: int = 1
@@ -121,9 +124,13 @@ class TrainConfig:
             )
         if self.backend not in BACKENDS:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        if self.vec not in ("subproc", "batched"):
+            raise ValueError(f"--vec must be 'subproc' or 'batched', got {self.vec!r}")
+        if self.vec == "batched" and self.backend != "reduced":
+            raise ValueError("--vec batched steps the reduced backend only; use --vec subproc for physics")
         for name, low, high in (
             ("timesteps", 1, 10**9),
-            ("envs", 1, 64),
+            ("envs", 1, 4096),
             ("checkpoint_every", 1, 10**9),
             ("eval_every", 1, 10**9),
             ("eval_episodes", 1, 10_000),
@@ -253,15 +260,27 @@ def train(config: TrainConfig, out: Path, progress_bar: bool = False, command: s
     cls = algorithm_class(config.algo)
     resume = latest_checkpoint(out, config.algo)
     done_before = resume[1] if resume else 0
-    vec_cls = SubprocVecEnv if config.envs > 1 else DummyVecEnv
-    env = make_vec_env(
-        make_env_fn(config, config.population_seed),
-        n_envs=config.envs,
-        seed=config.seed + done_before,
-        vec_env_cls=vec_cls,
-        monitor_dir=str(out / "monitor"),
-        monitor_kwargs={"info_keywords": ("is_success",), "override_existing": not resume},
-    )
+    if config.vec == "batched":
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from beetle_sim.envs.batched import BatchedReducedEnv
+
+        (out / "monitor").mkdir(parents=True, exist_ok=True)
+        batched = BatchedReducedEnv(
+            config.envs, config.actions, population_seed=config.population_seed, seed=config.seed + done_before
+        )
+        # VecMonitor always starts a new file: one per (re)start, so a resume keeps the old log.
+        log = out / "monitor" / f"batched_from_{done_before}"
+        env = VecMonitor(batched, filename=str(log), info_keywords=("is_success",))
+    else:
+        env = make_vec_env(
+            make_env_fn(config, config.population_seed),
+            n_envs=config.envs,
+            seed=config.seed + done_before,
+            vec_env_cls=SubprocVecEnv if config.envs > 1 else DummyVecEnv,
+            monitor_dir=str(out / "monitor"),
+            monitor_kwargs={"info_keywords": ("is_success",), "override_existing": not resume},
+        )
     eval_env = make_vec_env(make_env_fn(config, config.eval_population_seed), n_envs=1, seed=10_000 + config.seed)
     tb = str(out / "tb")
     log = out / "eval" / "evaluations.npz"
@@ -352,7 +371,13 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", choices=ALGORITHMS, default=d.algo)
     p.add_argument("--action-space", choices=("discrete", "continuous"), default=d.action_space or None)
     p.add_argument("--timesteps", type=int, default=d.timesteps, help="total env steps (decisions)")
-    p.add_argument("--envs", type=int, default=d.envs, help="vectorised envs (processes when > 1)")
+    p.add_argument("--envs", type=int, default=d.envs, help="vectorised envs")
+    p.add_argument(
+        "--vec",
+        choices=("subproc", "batched"),
+        default=d.vec,
+        help="subproc: one env per process; batched: all envs in one numpy batch (reduced backend)",
+    )
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--backend", default=d.backend, help="reduced (default, fast) or physics")
     p.add_argument("--population", type=int, default=d.population_seed, help="population seed of training beetles")
@@ -373,6 +398,7 @@ def run(args: argparse.Namespace) -> dict:
         action_space=args.action_space or "",
         timesteps=args.timesteps,
         envs=args.envs,
+        vec=args.vec,
         seed=args.seed,
         backend=args.backend,
         population_seed=args.population,

@@ -45,7 +45,7 @@ def test_bench_reports_real_time_factors(capsys):
     main(["bench", "--seconds", "0.5", "--repeats", "1", "--json"])
     result = _last_json(capsys.readouterr().out)
     assert result["bare_rtf"] > 0 and result["walk_rtf"] > 0 and result["env_rtf"] > 0
-    assert result["env_steps_per_s"] > 0 and result["reduced_env_rtf"] > 0
+    assert result["env_steps_per_s"] > 0 and result["reduced_env_rtf"] > 0 and result["reduced_single_env_rtf"] > 0
     assert result["walk_vs_bare"] == pytest.approx(result["walk_rtf"] / result["bare_rtf"])
 
 

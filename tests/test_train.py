@@ -138,10 +138,42 @@ def test_evaluate_and_compare_run_the_replication_protocol(tmp_path, capsys):
     folders = [str(tmp_path / "pc"), str(tmp_path / "ev")]
     main(["compare", *folders, "--kp", "0.5", "--out", str(tmp_path / "cmp"), "--json"])
     rows = _json(capsys)["rows"]
-    assert {r["controller"] for r in rows} == {"pcontroller (reduced) Kp 0.5", "policy ppo_sine_path.zip (reduced)"}
+    assert {r["controller"] for r in rows} == {"pcontroller (reduced) Kp 0.5", f"policy {policy} (reduced)"}
     text = (tmp_path / "cmp" / "compare.md").read_text()
     assert "Fisher" in text and (tmp_path / "cmp" / "compare.csv").is_file()
     # A folder that is not a finished run is refused clearly.
     with pytest.raises(SystemExit):
         main(["compare", str(tmp_path / "pc"), str(tmp_path / "cmp")])
     assert "not a sweep or evaluate output folder" in capsys.readouterr().err
+
+
+def test_training_is_deterministic_per_seed(tmp_path, capsys):
+    weights = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        main(["train", "--algo", "ppo", "--timesteps", "256", *TINY_RUN, *TINY_PPO, "--out", str(out)])
+        weights.append(PolicyController(out / "model.zip").model.policy.state_dict())
+    assert all((weights[0][k] == weights[1][k]).all() for k in weights[0])
+
+
+def test_batched_training_runs_and_logs(tmp_path, capsys):
+    out = tmp_path / "batched"
+    args = ["--vec", "batched", "--envs", "8", "--set", "n_steps=32", "--set", "batch_size=64"]
+    main(["train", "--algo", "ppo", "--timesteps", "512", *args, *TINY_RUN[2:], "--out", str(out), "--json"])
+    assert _json(capsys)["timesteps"] >= 512
+    assert (out / "monitor" / "batched_from_0.monitor.csv").is_file() and (out / "model.zip").is_file()
+    with pytest.raises(SystemExit):
+        main(["train", "--vec", "batched", "--backend", "physics", "--out", str(tmp_path / "x")])
+    assert "--vec batched steps the reduced backend only" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_shipped_ppo_reaches_the_p_controller_on_the_physics(tmp_path, capsys):
+    """Issue 6's acceptance: the replication protocol on the physics backend, both controllers."""
+    policy = assets_dir() / "policies" / "ppo_sine_path.zip"
+    main(["sweep", "--out", str(tmp_path / "pc")])
+    main(["evaluate", "--policy", str(policy), "--out", str(tmp_path / "ev")])
+    capsys.readouterr()
+    main(["compare", str(tmp_path / "pc"), str(tmp_path / "ev"), "--kp", "0.5", "--out", str(tmp_path / "c"), "--json"])
+    rows = {(r["controller"].split()[0], r["t_update_s"]): r for r in _json(capsys)["rows"]}
+    assert rows[("policy", "1.0")]["success_rate_pct"] >= rows[("pcontroller", "1.0")]["success_rate_pct"]
