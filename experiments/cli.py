@@ -45,6 +45,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = run(args)
     except ValueError as err:  # bad input: a clear message, no traceback
         parser.exit(2, f"beetle-sim {args.command}: error: {err}\n")
+    except KeyboardInterrupt:  # long jobs keep what they finished (records, checkpoints)
+        parser.exit(130, f"beetle-sim {args.command}: interrupted; rerun the same command to resume\n")
     if args.json:
         sys.stdout.write(json.dumps(result, sort_keys=True) + "\n")
     return 0
