@@ -31,7 +31,7 @@ from beetle_sim.body import Arena
 from beetle_sim.drive_map import load_drive_map
 from beetle_sim.envs.mocap import MocapParams
 from beetle_sim.envs.path import Path
-from beetle_sim.envs.session import PROTOCOL_REST_S, PROTOCOL_T_UPDATES, PROTOCOL_TRIALS_PER_BEETLE
+from beetle_sim.envs.session import PROTOCOL_REST_S, PROTOCOL_T_UPDATES, PROTOCOL_TRIALS_PER_BEETLE, ProtocolEnv
 from beetle_sim.envs.sine_path import (
     CONTINUOUS_DEADZONE,
     DISCRETE_FREQUENCIES_HZ,
@@ -142,8 +142,6 @@ class BatchedReducedEnv(VecEnv):
         response_overrides: dict | None = None,
         seed: int = 0,
     ):
-        from beetle_sim.envs.session import ProtocolEnv
-
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not 1 <= num_envs <= 100_000:
             raise ValueError(f"num_envs must be an integer in [1, 100000], got {num_envs!r}")
         # One scalar env checks every argument the same way and lends its spaces.
@@ -286,7 +284,7 @@ class BatchedReducedEnv(VecEnv):
         self.run_side[idx], self.run_count[idx], self.arc[idx] = -1, 0, 0.0
         first = self._capture(idx, self.pose[idx][:, None, :], np.ones(n, int))
         self.recent[idx, 0], self.recent_n[idx] = first[:, 0], 1
-        self.obs[idx] = self._observe(idx, first[:, 0], np.zeros(n), np.zeros(n))
+        self.obs[idx] = self._observe(idx, first[:, 0], np.zeros(n), np.zeros(n), now=np.zeros(n))
 
     def _recover(self, idx: np.ndarray, clock: np.ndarray) -> None:
         keep = np.exp(-np.maximum(clock - self.clock[idx], 0.0) / self.params.recovery_tau_s)
@@ -498,7 +496,8 @@ class BatchedReducedEnv(VecEnv):
                 arc[sel], lateral[sel], tangent[sel] = projector.project(xy[sel])
         return arc, lateral, tangent
 
-    def _observe(self, idx: np.ndarray, pose: np.ndarray, speed: np.ndarray, turn_rate: np.ndarray) -> np.ndarray:
+    def _observe(self, idx, pose: np.ndarray, speed: np.ndarray, turn_rate: np.ndarray, now: np.ndarray) -> np.ndarray:
+        """The scalar env's observation for envs ``idx`` at trial time ``now``."""
         x, y, heading = pose[:, 0], pose[:, 1], pose[:, 2]
         arc, lateral, tangent = self._project(idx, pose[:, :2])
         ahead, goal = np.empty((len(idx), 2)), np.empty((len(idx), 2))
@@ -522,7 +521,7 @@ class BatchedReducedEnv(VecEnv):
                 np.hypot(goal[:, 0] - x, goal[:, 1] - y),
                 speed,
                 turn_rate,
-                np.minimum(self.time[idx] - self.last_stim_s[idx], 10.0),
+                np.minimum(now - self.last_stim_s[idx], 10.0),
                 kinds == NONE,
                 kinds == ELYTRA,
                 kinds == LEFT,
@@ -591,10 +590,7 @@ class BatchedReducedEnv(VecEnv):
         moving = span > 1
         speed = np.where(moving, np.hypot(last[:, 0] - head[:, 0], last[:, 1] - head[:, 1]) / seconds, 0.0)
         turn_rate = np.where(moving, np.degrees(_wrap(last[:, 2] - head[:, 2])) / seconds, 0.0)
-        time_now = self.time
-        self.time = trial_time  # the observation's clock is the trial's (cut at its end)
-        obs = self._observe(rows, last, speed, turn_rate)
-        self.time = time_now
+        obs = self._observe(rows, last, speed, turn_rate, now=trial_time)  # the trial's clock, cut at its end
 
         # Reward terms from the distance to the path at 10 Hz, as the scalar env.
         sample = (end[:, None] - 1) % 10 + 10 * np.arange(math.ceil(n / 10) + 1)[None, :]
