@@ -10,6 +10,28 @@ from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, load_paper_table_s
 from beetle_sim.response import FITTED_FIELDS, ResponseParams
 
 PAPER_EXCLUSIONS = {"trials": 228, "unilateral": 30, "marker_loss": 41, "analysed": 157, "successes": 112}
+PAPER_S5A_ANALYSED_PER_THIRD = (51, 53)
+"""Fig. S5A: analysed trials per third of the session (trials 1-4, 5-8, 9-12), 51 <= n <= 53;
+failures in the last third ~23 points above the first."""
+
+
+def session_thirds(records: list[dict]) -> list[dict]:
+    """Per third of each beetle's session (Fig. S5A): trials, exclusions, success."""
+    per = (max((r["trial"] for r in records), default=0) + 1) / 3
+    out = []
+    for k in range(3):
+        trials = [r for r in records if k * per <= r["trial"] < (k + 1) * per]
+        kept = [r for r in trials if not r["excluded"]]
+        out.append(
+            {
+                "trials": len(trials),
+                "unilateral": sum(r["exclusion"] == "unilateral" for r in trials),
+                "analysed": len(kept),
+                "success_pct": 100.0 * sum(r["success"] for r in kept) / len(kept) if kept else math.nan,
+                "success_all_pct": 100.0 * sum(r["success"] for r in trials) / len(trials) if trials else math.nan,
+            }
+        )
+    return out
 
 
 def _cell(value: float, digits: int = 2) -> str:
@@ -179,6 +201,23 @@ def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclus
         notes.append(
             f"- Because those excluded trials are mostly failures, the success rate over analysed trials "
             f"({overall:.1f} %) exceeds the paper's 71 %; over every trial run it is {every:.1f} %."
+        )
+    thirds = session_thirds(records)
+    low, high = PAPER_S5A_ANALYSED_PER_THIRD
+
+    def joined(key: str, digits: int = 0) -> str:
+        return " / ".join(f"{t[key]:.{digits}f}" for t in thirds)
+
+    if len(records) >= 100 and any(not low - 8 <= t["analysed"] <= high + 8 for t in thirds):
+        notes.append(
+            "- **Attenuation shows up as exclusions, not failures** (Fig. S5A): analysed trials per third of the "
+            f"session {joined('analysed')} (paper {low}-{high} each), unilateral exclusions {joined('unilateral')}; "
+            f"success over analysed trials {joined('success_pct')} %, over all trials {joined('success_all_pct')} % "
+            "(paper: failures ~23 points more in "
+            "the last third than the first, among analysed trials spread evenly). Here an attenuated beetle is "
+            "steered into long one-sided runs and excluded, so the session's attenuation, which the paper counted "
+            "as failures, mostly leaves the analysed success rate; `sensitivity.md` shows what else moves it (the "
+            "heading wander most)."
         )
     nav = [
         r["navigation_time_s"] / paper[(r["kp"], r["t_update_s"])]["navigation_time_s"]
