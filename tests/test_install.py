@@ -57,6 +57,7 @@ def test_wheel_install_has_one_namespace_and_its_assets(tmp_path):
     assert tops == {"beetle_sim"}, f"wheel puts {tops} in site-packages"
     assert "beetle_sim/envs/__init__.py" in names
     assert "beetle_sim/assets/scene.xml" in names
+    assert "beetle_sim/assets/policies/ppo_sine_path.zip" in names  # evaluate works out of the box
     site = tmp_path / "site"
     subprocess.run(
         [
