@@ -177,7 +177,8 @@ def parse_overrides(algo: str, items: list[str]) -> dict:
             else:  # tuple[int, ...]
                 value = tuple(int(v) for v in text.split(",") if v)
         except ValueError as err:
-            raise ValueError(f"--set {name} must be a {getattr(kind, '__name__', kind)}, got {text!r}") from err
+            wanted = {int: "an integer", float: "a number"}.get(kind, "comma-separated integers")
+            raise ValueError(f"--set {name} must be {wanted}, got {text!r}") from err
         if isinstance(value, tuple) and (not value or min(value) < 1):
             raise ValueError(f"--set {name} must be positive layer widths like 64,64, got {text!r}")
         if isinstance(value, (int, float)) and not value >= 0:

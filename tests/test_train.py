@@ -28,7 +28,7 @@ def test_hyperparameters_are_typed_and_checked():
     }
     with pytest.raises(ValueError, match="NAME one of learning_rate"):
         parse_overrides("ppo", ["buffer_size=10"])
-    with pytest.raises(ValueError, match="n_steps must be a int, got 'many'"):
+    with pytest.raises(ValueError, match="n_steps must be an integer, got 'many'"):
         parse_overrides("ppo", ["n_steps=many"])
     with pytest.raises(ValueError, match="positive layer widths"):
         parse_overrides("sac", ["net_arch=0"])
