@@ -42,3 +42,18 @@ def test_reduced_backend_follows_gymnasium_conventions():
         SinePathEnv(backend="toy")
     with pytest.raises(ValueError, match="render_mode needs the physics backend"):
         SinePathEnv(backend="reduced", render_mode="rgb_array")
+
+
+def test_reduced_backend_reproduces_the_physics_table_s1():
+    """The paper's N = 16 beetles on both backends, same seeds. Stated tolerance at this sample:
+    every cell's mean within 3.0 deg (the backends draw their free-walking noise on different
+    steps, ~1.2 deg of sampling error on a difference), their mean |difference| within 2.0 deg,
+    SDs within 35 %, elytra gain within 20 %. ``beetle-sim validate-reduced`` runs 100 beetles."""
+    from beetle_sim.experiments.validate import characterization_checks, characterize
+
+    physics, reduced = characterize("physics", 16, 0, 1), characterize("reduced", 16, 0, 1)
+    checks = characterization_checks(physics, reduced)
+    means = [c for c in checks if "mean" in c["check"]]
+    deltas = [abs(c["reduced"] - c["physics"]) for c in means]
+    assert max(deltas) <= 3.0 and np.mean(deltas) <= 2.0, deltas
+    assert all(c["holds"] for c in checks if "SD" in c["check"] or "elytra" in c["check"])
