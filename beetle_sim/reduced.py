@@ -24,9 +24,12 @@ from beetle_sim.gait import GaitParams
 from beetle_sim.walker import Pose
 
 REDUCED_DT_S = 0.01
-"""The reduced body's step: the capture rate (100 Hz, 2.4). The map gives steady motion, so a finer
-step only refines the Euler integration of the pose (< 0.5 % of a turn; tests/test_reduced.py
-holds the agreement with the physics at this step)."""
+"""The reduced body's step: the capture rate (100 Hz, 2.4), 5x the physics step. The map gives
+steady motion, so the step only sets how finely the response kernels (27 ms rise) and the pose
+are sampled: Table S1's mean turn comes out 1.4 % larger than at 2 ms (16 beetles). The reduced
+body turns ~6 % more than the physics in all (~4.5 % without that), the physics' transient yaw
+lag being absent from a steady-state map; tests/test_reduced.py and ``beetle-sim
+validate-reduced`` hold the agreement at this step."""
 
 
 class ReducedBody:
