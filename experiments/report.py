@@ -34,6 +34,19 @@ def session_thirds(records: list[dict]) -> list[dict]:
     return out
 
 
+OUTCOMES = ("reached", "left_floor", "timeout", "unstable")
+"""How a trial ends (2.4): the destination, off the floor, the 5-minute limit, or a numerical failure."""
+
+
+def outcome_counts(records: list[dict]) -> dict[str, dict[str, int]]:
+    """Trials by how they ended (rows) and whether they were analysed or excluded (columns)."""
+    groups = ("analysed", "unilateral", "marker_loss")
+    counts = {o: dict.fromkeys(groups, 0) for o in OUTCOMES}
+    for r in records:
+        counts.setdefault(r["outcome"], dict.fromkeys(groups, 0))[r["exclusion"] or "analysed"] += 1
+    return counts
+
+
 def _cell(value: float, digits: int = 2) -> str:
     return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
 
@@ -81,7 +94,9 @@ def assumptions_md() -> str:
     return "\n".join(lines)
 
 
-def report_md(config: dict, rows, stats, freq, checks, exclusions, figures: list[Path], sweep_info: dict) -> str:
+def report_md(
+    config: dict, rows, stats, freq, checks, exclusions, figures: list[Path], sweep_info: dict, records=()
+) -> str:
     from beetle_sim import __version__
 
     lines = [
@@ -119,6 +134,16 @@ def report_md(config: dict, rows, stats, freq, checks, exclusions, figures: list
         ("successes", "successful"),
     ):
         lines.append(f"| {label} | {exclusions[key]} | {PAPER_EXCLUSIONS[key]} |")
+    if records:
+        lines += [
+            "",
+            "How the simulated trials ended (the paper reports only the exclusions and the successes):",
+            "",
+            "| outcome | analysed | excluded: unilateral | excluded: marker loss |",
+            "|---|---|---|---|",
+        ]
+        for outcome, c in outcome_counts(list(records)).items():
+            lines.append(f"| {outcome} | {c['analysed']} | {c['unilateral']} | {c['marker_loss']} |")
     lines += ["", "## The paper's main findings", "", "| Finding | Simulated | Holds |", "|---|---|---|"]
     for c in checks:
         lines.append(f"| {c['finding']} | {c['simulated']} | {'yes' if c['holds'] else '**no**'} |")
@@ -202,13 +227,34 @@ def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclus
             f"- Because those excluded trials are mostly failures, the success rate over analysed trials "
             f"({overall:.1f} %) exceeds the paper's 71 %; over every trial run it is {every:.1f} %."
         )
+    ends = outcome_counts(records)
+    failed_analysed = sum(c["analysed"] for o, c in ends.items() if o != "reached")
+    paper_failed = PAPER_EXCLUSIONS["analysed"] - PAPER_EXCLUSIONS["successes"]
+    expected_failed = paper_failed * exclusions["analysed"] / PAPER_EXCLUSIONS["analysed"]
+    if len(records) >= 100 and failed_analysed < 0.5 * expected_failed:
+        exits = sum(ends["left_floor"].values())
+        mechanism = (
+            " A simulated beetle that fails is mostly one the controller cannot turn back: its heading error stays "
+            "on one side, so update after update calls for the same antenna, and the run passes 15 before it leaves."
+            if ends["left_floor"]["unilateral"] > exits / 2
+            else ""
+        )
+        notes.append(
+            f"- **Few failures among analysed trials**: {failed_analysed} of {exclusions['analysed']} (paper "
+            f"{paper_failed} of {PAPER_EXCLUSIONS['analysed']}). {exits} trials left the floor and "
+            f"{sum(ends['timeout'].values())} reached the 5-minute limit; {ends['left_floor']['unilateral']} of the "
+            f"floor exits were excluded as unilateral.{mechanism} The paper's {paper_failed} analysed failures ended "
+            "without a run of 15 same-antenna stimuli, so real beetles fail in ways the model lacks, e.g. slower "
+            "walking that meets the 5-minute limit or exits with the stimulated side alternating."
+        )
     thirds = session_thirds(records)
     low, high = PAPER_S5A_ANALYSED_PER_THIRD
 
     def joined(key: str, digits: int = 0) -> str:
         return " / ".join(f"{t[key]:.{digits}f}" for t in thirds)
 
-    if len(records) >= 100 and any(not low - 8 <= t["analysed"] <= high + 8 for t in thirds):
+    attenuation_excludes = thirds[-1]["unilateral"] > thirds[0]["unilateral"] + 5 and thirds[-1]["analysed"] < low - 8
+    if len(records) >= 100 and attenuation_excludes:
         notes.append(
             "- **Attenuation shows up as exclusions, not failures** (Fig. S5A): analysed trials per third of the "
             f"session {joined('analysed')} (paper {low}-{high} each), unilateral exclusions {joined('unilateral')}; "

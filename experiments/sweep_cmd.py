@@ -77,7 +77,7 @@ def analyse(records: list[dict], config: SweepConfig, out: Path, sweep_info: dic
     figs = figures.all_figures(records, rows, stats, out)
     sweep_info = {**sweep_info, "discussion": report.discussion(rows, checks, records, exclusions)}
     (out / "report.md").write_text(
-        report.report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info)
+        report.report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, records)
     )
     overall = 100.0 * exclusions["successes"] / max(exclusions["analysed"], 1)
     return {

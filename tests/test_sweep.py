@@ -12,6 +12,7 @@ import pytest
 from beetle_sim.envs import Path
 from beetle_sim.experiments.cli import main
 from beetle_sim.experiments.protocol import PAIRS, SweepConfig, design, longest_unilateral_run
+from beetle_sim.experiments.report import outcome_counts
 from beetle_sim.experiments.sweep import record_file
 from beetle_sim.model_files import assets_dir
 
@@ -37,6 +38,20 @@ def test_longest_unilateral_run_is_broken_by_other_stimuli():
     assert longest_unilateral_run([left] * 4 + [right] + [left] * 2) == 4
     assert longest_unilateral_run([left] * 3 + [elytra] + [left] * 3) == 3
     assert longest_unilateral_run([]) == 0
+
+
+def test_outcome_counts_split_each_ending_by_exclusion():
+    records = [
+        {"outcome": "reached", "exclusion": None},
+        {"outcome": "left_floor", "exclusion": "unilateral"},
+        {"outcome": "left_floor", "exclusion": None},
+        {"outcome": "timeout", "exclusion": "marker_loss"},
+    ]
+    counts = outcome_counts(records)
+    assert counts["reached"] == {"analysed": 1, "unilateral": 0, "marker_loss": 0}
+    assert counts["left_floor"] == {"analysed": 1, "unilateral": 1, "marker_loss": 0}
+    assert counts["timeout"]["marker_loss"] == 1 and sum(counts["unstable"].values()) == 0
+    assert sum(sum(c.values()) for c in counts.values()) == len(records)
 
 
 def test_tracking_error_is_area_over_length():
@@ -109,6 +124,9 @@ def test_sweep_writes_every_output(tmp_path, capsys):
         assert (out / name).stat().st_size > 0, name
     report = (out / "report.md").read_text()
     assert "Nothing here was tuned to Table S2" in report and "Assumed parameters" in report
+    records = [json.loads(x) for f in sorted((out / "records").glob("*.jsonl")) for x in f.read_text().splitlines()]
+    for outcome, c in outcome_counts(records).items():
+        assert f"| {outcome} | {c['analysed']} | {c['unilateral']} | {c['marker_loss']} |" in report
     assert {"table_s2", "findings", "exclusions", "overall_success_pct"} <= set(result)
 
 
