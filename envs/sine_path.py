@@ -62,6 +62,10 @@ OBS_INDEX = {name: k for k, (name, _, _) in enumerate(OBSERVATION)}
 OBS_BOUND = 10.0
 
 
+OUTCOMES = ("reached", "left_floor", "timeout", "unstable")
+"""How an episode ends (``info["outcome"]``): the destination, off the floor, ``max_time_s``, or the physics
+went unstable."""
+
 REWARD_TERMS = ("progress", "path_distance", "success", "left_floor", "stimulation", "unilateral")
 
 

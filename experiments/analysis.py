@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from beetle_sim.envs.sine_path import OUTCOMES
 from beetle_sim.experiments.protocol import KPS, PAIRS, T_UPDATES
 from beetle_sim.model_files import assets_dir
 
@@ -232,3 +233,12 @@ def exclusion_counts(records: list[dict]) -> dict:
         "analysed": len(analysed(records)),
         "successes": sum(r["success"] for r in analysed(records)),
     }
+
+
+def outcome_counts(records: list[dict]) -> dict[str, dict[str, int]]:
+    """Trials by how they ended (rows) and whether they were analysed or excluded (columns)."""
+    groups = ("analysed", "unilateral", "marker_loss")
+    counts = {o: dict.fromkeys(groups, 0) for o in OUTCOMES}
+    for r in records:
+        counts.setdefault(r["outcome"], dict.fromkeys(groups, 0))[r["exclusion"] or "analysed"] += 1
+    return counts

@@ -34,19 +34,6 @@ def session_thirds(records: list[dict]) -> list[dict]:
     return out
 
 
-OUTCOMES = ("reached", "left_floor", "timeout", "unstable")
-"""How a trial ends (2.4): the destination, off the floor, the 5-minute limit, or a numerical failure."""
-
-
-def outcome_counts(records: list[dict]) -> dict[str, dict[str, int]]:
-    """Trials by how they ended (rows) and whether they were analysed or excluded (columns)."""
-    groups = ("analysed", "unilateral", "marker_loss")
-    counts = {o: dict.fromkeys(groups, 0) for o in OUTCOMES}
-    for r in records:
-        counts.setdefault(r["outcome"], dict.fromkeys(groups, 0))[r["exclusion"] or "analysed"] += 1
-    return counts
-
-
 def _cell(value: float, digits: int = 2) -> str:
     return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
 
@@ -95,7 +82,7 @@ def assumptions_md() -> str:
 
 
 def report_md(
-    config: dict, rows, stats, freq, checks, exclusions, figures: list[Path], sweep_info: dict, records=()
+    config: dict, rows, stats, freq, checks, exclusions, figures: list[Path], sweep_info: dict, outcomes=None
 ) -> str:
     from beetle_sim import __version__
 
@@ -134,7 +121,7 @@ def report_md(
         ("successes", "successful"),
     ):
         lines.append(f"| {label} | {exclusions[key]} | {PAPER_EXCLUSIONS[key]} |")
-    if records:
+    if outcomes:
         lines += [
             "",
             "How the simulated trials ended (the paper reports only the exclusions and the successes):",
@@ -142,7 +129,7 @@ def report_md(
             "| outcome | analysed | excluded: unilateral | excluded: marker loss |",
             "|---|---|---|---|",
         ]
-        for outcome, c in outcome_counts(list(records)).items():
+        for outcome, c in outcomes.items():
             lines.append(f"| {outcome} | {c['analysed']} | {c['unilateral']} | {c['marker_loss']} |")
     lines += ["", "## The paper's main findings", "", "| Finding | Simulated | Holds |", "|---|---|---|"]
     for c in checks:
@@ -206,7 +193,7 @@ def report_md(
     return "\n".join(lines)
 
 
-def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclusions: dict) -> str:
+def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclusions: dict, ends: dict) -> str:
     """Where the simulation disagrees with the paper, and the likely reason, from the numbers."""
     paper = {(r["kp"], r["t_update_s"]): r for r in load_paper_table_s2()}
     notes = []
@@ -227,7 +214,6 @@ def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclus
             f"- Because those excluded trials are mostly failures, the success rate over analysed trials "
             f"({overall:.1f} %) exceeds the paper's 71 %; over every trial run it is {every:.1f} %."
         )
-    ends = outcome_counts(records)
     failed_analysed = sum(c["analysed"] for o, c in ends.items() if o != "reached")
     paper_failed = PAPER_EXCLUSIONS["analysed"] - PAPER_EXCLUSIONS["successes"]
     expected_failed = paper_failed * exclusions["analysed"] / PAPER_EXCLUSIONS["analysed"]

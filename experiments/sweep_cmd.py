@@ -72,12 +72,13 @@ def analyse(records: list[dict], config: SweepConfig, out: Path, sweep_info: dic
     freq = analysis.frequency_summary(records)
     checks = analysis.findings(records, rows, freq)
     exclusions = analysis.exclusion_counts(records)
+    outcomes = analysis.outcome_counts(records)
     analysis.write_table_s2(rows, out / "table_s2.csv")
     (out / "comparison.md").write_text(report.comparison_md(rows))
     figs = figures.all_figures(records, rows, stats, out)
-    sweep_info = {**sweep_info, "discussion": report.discussion(rows, checks, records, exclusions)}
+    sweep_info = {**sweep_info, "discussion": report.discussion(rows, checks, records, exclusions, outcomes)}
     (out / "report.md").write_text(
-        report.report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, records)
+        report.report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes)
     )
     overall = 100.0 * exclusions["successes"] / max(exclusions["analysed"], 1)
     return {

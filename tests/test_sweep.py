@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from beetle_sim.envs import Path
+from beetle_sim.experiments.analysis import outcome_counts
 from beetle_sim.experiments.cli import main
 from beetle_sim.experiments.protocol import PAIRS, SweepConfig, design, longest_unilateral_run
-from beetle_sim.experiments.report import outcome_counts
-from beetle_sim.experiments.sweep import record_file
+from beetle_sim.experiments.sweep import read_records, record_file
 from beetle_sim.model_files import assets_dir
 
 EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
@@ -124,7 +124,7 @@ def test_sweep_writes_every_output(tmp_path, capsys):
         assert (out / name).stat().st_size > 0, name
     report = (out / "report.md").read_text()
     assert "Nothing here was tuned to Table S2" in report and "Assumed parameters" in report
-    records = [json.loads(x) for f in sorted((out / "records").glob("*.jsonl")) for x in f.read_text().splitlines()]
+    records = [r for f in sorted((out / "records").glob("*.jsonl")) for r in read_records(f)]
     for outcome, c in outcome_counts(records).items():
         assert f"| {outcome} | {c['analysed']} | {c['unilateral']} | {c['marker_loss']} |" in report
     assert {"table_s2", "findings", "exclusions", "overall_success_pct"} <= set(result)
