@@ -1,13 +1,16 @@
 """The reduced backend: planar kinematics standing in for the MuJoCo body, for fast RL.
 
-Same interface as ``Walker`` where ``Beetle`` and the env use it (``reset``, ``advance``, ``dt``,
-``unstable``). A drive (forward, turn) is projected onto the drive map's diamond, turned into
-the steady speed and yaw rate the physics body reached at that drive in calibration (linear
-interpolation of ``beetle-sim calibrate``'s rollouts, mirrored), and followed with the gait's
-own amplitude time constant; the pose integrates that planar motion. The response model, the
-session state, the drive map and the motion-capture model are the physics backend's, so the two
-share every fitted part. It is an explicitly named extra backend, validated against the physics
-(``tests/test_reduced.py``); physics stays the default.
+A ``Body`` (``beetle_sim.bodies``) like the physics one: desired motion in, poses out, for K
+bodies at once. The desired (speed, yaw rate) goes through the drive map to the CPG's drive,
+projected onto the drive map's diamond, and from the drive to the steady speed and yaw rate the
+physics body reached at that drive in calibration (linear interpolation of ``beetle-sim
+calibrate``'s rollouts, mirrored). That composition is tabulated once over desired motion
+(``MOTION_SPEEDS_MM_S`` x ``MOTION_YAWS_DEG_S``, read bilinearly: the one drive -> motion lookup
+of the backend); the body follows it with the gait's own amplitude time constant and the pose
+integrates that planar motion. The response model, the session state, the drive map and the
+motion-capture model are the physics backend's, so the two share every fitted part. It is an
+explicitly named extra backend, validated against the physics (``tests/test_reduced.py``,
+``beetle-sim validate-reduced``); physics stays the default.
 """
 
 from __future__ import annotations
@@ -19,9 +22,10 @@ from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
 from scipy.signal import lfilter
 
 from beetle_sim.anatomy import Anatomy
+from beetle_sim.bodies import BodyMotion
 from beetle_sim.drive_map import DriveMap, project_to_diamond
 from beetle_sim.gait import GaitParams
-from beetle_sim.walker import Pose
+from beetle_sim.validation import check_count
 
 REDUCED_DT_S = 0.01
 """The reduced body's step: the capture rate (100 Hz, 2.4), 5x the physics step. The map gives
@@ -30,10 +34,18 @@ are sampled: Table S1's mean turn comes out 1.4 % larger than at 2 ms (16 beetle
 body turns ~6 % more than the physics in all (~4.5 % without that), the physics' transient yaw
 lag being absent from a steady-state map; tests/test_reduced.py and ``beetle-sim
 validate-reduced`` hold the agreement at this step."""
+MOTION_SPEEDS_MM_S = np.arange(0.0, 200.0 + 1e-9, 1.0)
+MOTION_YAWS_DEG_S = np.arange(-400.0, 400.0 + 1e-9, 2.0)
+"""The table's grid, 1 mm/s x 2 deg/s; desired motion beyond it is clamped to its edge (the
+drive map saturates well inside)."""
+
+
+def _wrap(angle):
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 class ReducedBody:
-    """Planar unicycle kinematics driven by the calibrated drive -> motion map."""
+    """K planar unicycles driven through the calibrated desired-motion -> motion table."""
 
     backend = "reduced"
 
@@ -43,28 +55,38 @@ class ReducedBody:
         dt: float = REDUCED_DT_S,
         gait: GaitParams | None = None,
         anatomy: Anatomy | None = None,
+        num_bodies: int = 1,
     ):
         grid = drive_map.meta.get("grid")
         if not grid:
             raise ValueError("the drive map has no calibration grid (regenerate it: beetle-sim calibrate)")
+        self.num_bodies = check_count("num_bodies", num_bodies, 1, 10_000_000)
+        self.drive_map = drive_map
         drive = np.asarray(grid["drive"], dtype=float)
         motion = np.asarray(grid["motion"], dtype=float)
         drive = np.concatenate([drive, drive * [1.0, -1.0]])  # the body is mirror-symmetric
         motion = np.concatenate([motion, motion * [1.0, -1.0]])
         self._linear = LinearNDInterpolator(drive, motion)
         self._nearest = NearestNDInterpolator(drive, motion)
+        speed, yaw = np.meshgrid(MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S, indexing="ij")
+        forward, turn = drive_map(speed.ravel(), yaw.ravel())
+        self.table = self.steady_motion(forward, turn).reshape(*speed.shape, 2)
         self.dt = float(dt)
         self._keep = math.exp(-(gait or GaitParams()).amplitude_rate * self.dt)
         self._height = (anatomy or Anatomy()).stand_height_mm
-        self.on_states = None
-        self.reset()
+        self.pose = np.zeros((self.num_bodies, 3))  # x, y (mm), heading (rad, unwrapped)
+        self.motion = np.zeros((self.num_bodies, 2))  # speed mm/s, yaw rate deg/s
+        self.unstable_bodies = np.zeros(self.num_bodies, dtype=bool)
 
-    def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0) -> None:
+    @property
+    def unstable(self) -> bool:
+        """Body 0 went unstable: never, for planar kinematics."""
+        return bool(self.unstable_bodies[0])
+
+    def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0, index: int = 0) -> None:
         x, y = (0.0, 0.0) if xy_mm is None else (float(xy_mm[0]), float(xy_mm[1]))
-        self._state = np.array([x, y, float(heading_rad)])
-        self._motion = np.zeros(2)  # speed mm/s, yaw rate deg/s
-        self._time = 0.0
-        self.unstable = False
+        self.pose[index] = x, y, float(heading_rad)
+        self.motion[index] = 0.0
 
     def steady_motion(self, forward, turn) -> np.ndarray:
         """(n, 2) steady speed (mm/s) and yaw rate (deg/s) the physics reached at these drives."""
@@ -76,23 +98,42 @@ class ReducedBody:
             out[missing] = self._nearest(points[missing])
         return out
 
-    def advance(self, forward, turn) -> Pose:
-        forward = np.asarray(forward, dtype=float)
-        turn = np.broadcast_to(np.asarray(turn, dtype=float), forward.shape)
-        steady = self.steady_motion(forward, turn)
+    def lookup(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> np.ndarray:
+        """(..., 2) steady motion for desired speed and yaw arrays, read bilinearly from the table."""
+        s_axis, w_axis = MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S
+        s = np.clip(speed_mm_s, s_axis[0], s_axis[-1]) - s_axis[0]
+        w = np.clip(yaw_deg_s, w_axis[0], w_axis[-1]) - w_axis[0]
+        ds, dw = s_axis[1] - s_axis[0], w_axis[1] - w_axis[0]
+        i = np.minimum((s / ds).astype(int), len(s_axis) - 2)
+        j = np.minimum((w / dw).astype(int), len(w_axis) - 2)
+        a, b = (s / ds - i)[..., None], (w / dw - j)[..., None]
+        t = self.table
+        return (1 - a) * ((1 - b) * t[i, j] + b * t[i, j + 1]) + a * ((1 - b) * t[i + 1, j] + b * t[i + 1, j + 1])
+
+    def move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
+        rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
+        m, n = speed_mm_s.shape
+        steady = self.lookup(speed_mm_s, yaw_deg_s)
         motion = np.empty_like(steady)
-        for k in range(2):  # the body follows the drive with the gait's amplitude lag
-            motion[:, k], _ = lfilter(
-                [1 - self._keep], [1, -self._keep], steady[:, k], zi=[self._keep * self._motion[k]]
+        keep = self._keep
+        for j in range(2):  # the body follows the drive with the gait's amplitude lag
+            motion[..., j], _ = lfilter(
+                [1 - keep], [1, -keep], steady[..., j], axis=1, zi=(keep * self.motion[rows, j])[:, None]
             )
-        x0, y0, h0 = self._state
-        heading = h0 + np.cumsum(np.radians(motion[:, 1]) * self.dt)
-        x = x0 + np.cumsum(motion[:, 0] * np.cos(heading) * self.dt)
-        y = y0 + np.cumsum(motion[:, 0] * np.sin(heading) * self.dt)
-        n = len(forward)
-        times = self._time + self.dt * np.arange(1, n + 1)
-        self._state = np.array([x[-1], y[-1], heading[-1]])
-        self._motion = motion[-1].copy()
-        self._time = float(times[-1])
-        wrapped = (heading + math.pi) % (2 * math.pi) - math.pi
-        return Pose(times, x, y, np.full(n, self._height), wrapped)
+        heading = self.pose[rows, 2:3] + np.cumsum(np.radians(motion[..., 1]) * self.dt, axis=1)
+        x = self.pose[rows, 0:1] + np.cumsum(motion[..., 0] * np.cos(heading) * self.dt, axis=1)
+        y = self.pose[rows, 1:2] + np.cumsum(motion[..., 0] * np.sin(heading) * self.dt, axis=1)
+        last = np.arange(m), steps - 1
+        self.pose[rows] = np.c_[x[last], y[last], heading[last]]
+        self.motion[rows] = motion[last]
+        past = np.arange(n)[None, :] >= steps[:, None]  # padding repeats the last pose
+        x, y, heading = (np.where(past, v[last][:, None], v) for v in (x, y, heading))
+        forward, turn = self.drive_map(speed_mm_s[last], yaw_deg_s[last])
+        return BodyMotion(
+            x_mm=x,
+            y_mm=y,
+            heading_rad=_wrap(heading),
+            z_mm=np.full((m, n), self._height),
+            drive=np.c_[forward, turn],
+            unstable=np.zeros(m, dtype=bool),
+        )

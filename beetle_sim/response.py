@@ -20,7 +20,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +30,8 @@ from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus, Side, Stimulus
 from beetle_sim.validation import check_range
 
 CHANNELS = ("left", "right", "elytra")
+MAX_REST_S = 86_400.0
+"""The longest rest between trials accepted (a day): longer ones are input errors, not sessions."""
 FITTED_FIELDS = (
     "yaw_rate_deg_s",
     "gain_log_sd",
@@ -277,72 +279,126 @@ def draw_traits(params: ResponseParams, beetle_id: int, population_seed: int = 0
     )
 
 
-@dataclass
-class SessionState:
-    """Attenuation of one beetle over a session; carried from trial to trial.
+CHANNEL_INDEX = {name: k for k, name in enumerate(CHANNELS)}
+NO_SIDE = -1
+"""``SessionState.unilateral_side`` when no antenna run is under way."""
 
+
+def stimulus_channel(stimulus: Stimulus) -> int:
+    """The session channel a stimulus acts on: 0 left antenna, 1 right antenna, 2 elytra."""
+    return CHANNEL_INDEX[stimulus.side.value] if isinstance(stimulus, AntennaStimulus) else CHANNEL_INDEX["elytra"]
+
+
+class SessionState:
+    """Attenuation of K beetles over their sessions; carried from trial to trial.
+
+    Arrays over a leading batch axis K (one row a beetle; ``SessionState()`` is K = 1 and
+    answers the one-beetle questions: ``responsiveness``, ``register``, ``to_dict``).
     ``clock_s`` is session time: trials and rests advance it, and recovery acts on the gaps.
     """
 
-    clock_s: float = 0.0
-    responsiveness: dict[str, float] = field(default_factory=lambda: dict.fromkeys(CHANNELS, 1.0))
-    last_stimulus_s: dict[str, float] = field(default_factory=lambda: dict.fromkeys(CHANNELS, -math.inf))
-    unilateral: tuple[str | None, int] = (None, 0)
-    stimuli_delivered: int = 0
+    def __init__(self, num: int = 1):
+        self.num = int(num)
+        self.clock_s = np.zeros(self.num)
+        self.level = np.ones((self.num, len(CHANNELS)))
+        """Responsiveness per beetle and channel (left, right, elytra)."""
+        self.last_stimulus_s = np.full((self.num, len(CHANNELS)), -np.inf)
+        self.unilateral_side = np.full(self.num, NO_SIDE)
+        self.unilateral_count = np.zeros(self.num, dtype=int)
+        self.delivered = np.zeros(self.num, dtype=int)
 
-    def recover_to(self, clock_s: float, params: ResponseParams) -> None:
-        """Let every channel recover towards full responsiveness until ``clock_s``."""
-        gap = clock_s - self.clock_s
-        if gap < -1e-9:
-            raise ValueError(f"session time cannot go back: {clock_s} < {self.clock_s}")
-        keep = math.exp(-max(gap, 0.0) / params.recovery_tau_s)
-        for channel in CHANNELS:
-            self.responsiveness[channel] = 1.0 - (1.0 - self.responsiveness[channel]) * keep
-        self.clock_s = max(self.clock_s, clock_s)
+    def clear(self, rows) -> None:
+        """Start new sessions in ``rows``: no attenuation, no history."""
+        self.clock_s[rows], self.level[rows], self.last_stimulus_s[rows] = 0.0, 1.0, -np.inf
+        self.unilateral_side[rows], self.unilateral_count[rows], self.delivered[rows] = NO_SIDE, 0, 0
 
-    def rest(self, seconds: float, params: ResponseParams) -> None:
-        if not (math.isfinite(seconds) and seconds >= 0):
-            raise ValueError(f"rest_s must be a finite number >= 0, got {seconds!r}")
-        self.recover_to(self.clock_s + seconds, params)
+    def recover_to(self, clock_s, params: ResponseParams, rows=None) -> None:
+        """Let every channel of ``rows`` (default all) recover towards full responsiveness until ``clock_s``."""
+        rows = slice(None) if rows is None else rows
+        clock = np.broadcast_to(np.asarray(clock_s, dtype=float), self.clock_s[rows].shape)
+        gap = clock - self.clock_s[rows]
+        if np.any(gap < -1e-9):
+            raise ValueError(f"session time cannot go back: {clock} < {self.clock_s[rows]}")
+        keep = np.exp(-np.maximum(gap, 0.0) / params.recovery_tau_s)
+        self.level[rows] = 1.0 - (1.0 - self.level[rows]) * keep[..., None]
+        self.clock_s[rows] = np.maximum(self.clock_s[rows], clock)
 
-    def register(self, stimulus: Stimulus, clock_s: float, params: ResponseParams, traits: BeetleTraits) -> float:
-        """Account for a stimulus delivered at ``clock_s``; return its response multiplier."""
-        self.recover_to(clock_s, params)
-        channel = stimulus.side.value if isinstance(stimulus, AntennaStimulus) else "elytra"
-        multiplier = self.responsiveness[channel]
-        if isinstance(stimulus, AntennaStimulus):
-            side, count = self.unilateral
-            recent = clock_s - self.last_stimulus_s[channel] < params.unilateral_reset_s
-            count = count + 1 if (side == channel and recent) else 1
-            self.unilateral = (channel, count)
-            multiplier *= 1.0 / (1.0 + (count / params.unilateral_half_count) ** params.unilateral_steepness)
-        else:
-            # "Consecutive" stimuli on one antenna (2.5) are consecutive in the delivered
-            # sequence: an elytra stimulus in between breaks the run, as in the exclusion rule.
-            self.unilateral = (None, 0)
-        self.responsiveness[channel] *= 1.0 - traits.habituation_per_stimulus
-        self.last_stimulus_s[channel] = clock_s
-        self.stimuli_delivered += 1
+    def rest(self, seconds, params: ResponseParams, rows=None) -> None:
+        """Rest ``rows`` (default all) for ``seconds`` (finite, >= 0, at most a day)."""
+        values = np.atleast_1d(np.asarray(seconds, dtype=float))
+        if not np.all(np.isfinite(values) & (values >= 0) & (values <= MAX_REST_S)):
+            raise ValueError(f"rest_s must be a number of seconds in [0, {MAX_REST_S:g}], got {seconds!r}")
+        rows = slice(None) if rows is None else rows
+        self.recover_to(self.clock_s[rows] + np.asarray(seconds, dtype=float), params, rows)
+
+    def register_many(self, rows, channels, clock_s, params: ResponseParams, habituation) -> np.ndarray:
+        """Account for one stimulus on each of ``rows`` (distinct), on ``channels`` at ``clock_s``;
+        return each stimulus's response multiplier (the attenuation it meets)."""
+        rows, channels = np.asarray(rows, dtype=int), np.asarray(channels, dtype=int)
+        clock = np.asarray(clock_s, dtype=float)
+        self.recover_to(clock, params, rows)
+        multiplier = self.level[rows, channels]
+        antenna = channels != CHANNEL_INDEX["elytra"]
+        recent = clock - self.last_stimulus_s[rows, channels] < params.unilateral_reset_s
+        same = (self.unilateral_side[rows] == channels) & recent
+        count = np.where(same, self.unilateral_count[rows] + 1, 1)
+        block = 1.0 / (1.0 + (count / params.unilateral_half_count) ** params.unilateral_steepness)
+        multiplier = np.where(antenna, multiplier * block, multiplier)
+        # "Consecutive" stimuli on one antenna (2.5) are consecutive in the delivered sequence:
+        # an elytra stimulus in between breaks the run, as in the exclusion rule.
+        self.unilateral_side[rows] = np.where(antenna, channels, NO_SIDE)
+        self.unilateral_count[rows] = np.where(antenna, count, 0)
+        self.level[rows, channels] *= 1.0 - np.asarray(habituation, dtype=float)
+        self.last_stimulus_s[rows, channels] = clock
+        self.delivered[rows] += 1
         return multiplier
+
+    # -- One beetle (K = 1, or row ``k``).
+    def register(self, stimulus: Stimulus, clock_s: float, params: ResponseParams, traits: BeetleTraits) -> float:
+        """Account for a stimulus delivered to beetle 0 at ``clock_s``; return its response multiplier."""
+        m = self.register_many([0], [stimulus_channel(stimulus)], [clock_s], params, [traits.habituation_per_stimulus])
+        return float(m[0])
+
+    @property
+    def responsiveness(self) -> dict[str, float]:
+        """Beetle 0's responsiveness per channel."""
+        return {name: float(self.level[0, k]) for k, name in enumerate(CHANNELS)}
+
+    @property
+    def stimuli_delivered(self) -> int:
+        return int(self.delivered[0])
+
+    def to_dict(self, k: int = 0) -> dict:
+        """Beetle ``k``'s session as JSON-ready numbers (``-inf`` for a channel never stimulated)."""
+        side = int(self.unilateral_side[k])
+        return {
+            "clock_s": float(self.clock_s[k]),
+            "last_stimulus_s": {name: float(self.last_stimulus_s[k, j]) for j, name in enumerate(CHANNELS)},
+            "responsiveness": {name: float(self.level[k, j]) for j, name in enumerate(CHANNELS)},
+            "unilateral_side": None if side == NO_SIDE else CHANNELS[side],
+            "unilateral_count": int(self.unilateral_count[k]),
+            "stimuli_delivered": int(self.delivered[k]),
+        }
+
+    def load(self, k: int, data: dict) -> None:
+        """Set beetle ``k``'s session from ``to_dict``'s output (exact: floats round-trip through JSON)."""
+        try:
+            self.clock_s[k] = float(data["clock_s"])
+            self.delivered[k] = int(data["stimuli_delivered"])
+            self.level[k] = [float(data["responsiveness"][name]) for name in CHANNELS]
+            self.last_stimulus_s[k] = [float(data["last_stimulus_s"][name]) for name in CHANNELS]
+            side = data["unilateral_side"]
+            self.unilateral_side[k] = NO_SIDE if side is None else CHANNEL_INDEX[side]
+            self.unilateral_count[k] = int(data["unilateral_count"])
+        except (KeyError, TypeError, ValueError) as err:
+            raise ValueError(f"not a beetle-sim session record: {err!r}") from err
 
     @classmethod
     def from_dict(cls, data: dict) -> SessionState:
-        """The inverse of ``to_dict`` (exact: floats round-trip through JSON unchanged)."""
-        state = cls(clock_s=float(data["clock_s"]), stimuli_delivered=int(data["stimuli_delivered"]))
-        state.responsiveness = {k: float(v) for k, v in data["responsiveness"].items()}
-        state.last_stimulus_s = {k: float(v) for k, v in data["last_stimulus_s"].items()}
-        state.unilateral = (data["unilateral_side"], int(data["unilateral_count"]))
+        """A one-beetle session from ``to_dict``'s output."""
+        state = cls(1)
+        state.load(0, data)
         return state
-
-    def to_dict(self) -> dict:
-        return {
-            "clock_s": self.clock_s,
-            "last_stimulus_s": dict(self.last_stimulus_s),
-            "responsiveness": dict(self.responsiveness),
-            "unilateral_side": self.unilateral[0],
-            "unilateral_count": self.unilateral[1],
-            "stimuli_delivered": self.stimuli_delivered,
-        }
 
 
 def train_response(t: np.ndarray, latency_s: float, rise_tau_s: float, duration_s: float, decay_tau_s: float):
@@ -379,106 +435,219 @@ class StimulusEvent:
 
 
 class ResponseModel:
-    """One trial of one beetle: delivered stimuli and free behaviour -> desired motion."""
+    """The trials of K beetles at once: delivered stimuli and free behaviour -> desired motion.
 
-    def __init__(
-        self,
-        params: ResponseParams,
-        traits: BeetleTraits,
-        session: SessionState,
-        rng: np.random.Generator,
-        dt: float,
-    ):
-        self.params, self.traits, self.session, self.dt = params, traits, session, dt
-        # One stream per process, so the output does not depend on how a trial is chunked.
-        self.rng, self._speed_rng, self._wander_rng, self._pause_rng = rng.spawn(4)
-        self.trial_start_clock_s = session.clock_s
-        self.events: list[StimulusEvent] = []
+    Row k is one beetle's trial: its traits (``set_traits``), its random streams (``start_trial``:
+    one stream per process, so the output does not depend on how a trial is chunked, nor on the
+    other rows) and its responses still acting. Every method takes the rows it acts on, so a
+    batch can advance some trials while others wait.
+    """
+
+    def __init__(self, params: ResponseParams, session: SessionState, dt: float):
+        self.params, self.session, self.dt = params, session, float(dt)
+        k = session.num
+        self.num = k
         p = params
+        self.beetle_id = np.zeros(k, dtype=int)
+        self.antenna_gain = np.ones((k, 2))
+        self.elytra_gain = np.ones(k)
+        self.free_speed = np.full(k, p.free_speed_mm_s)
+        self.wander_sd = np.full(k, p.wander_yaw_sd_deg_s)
+        self.habituation = np.full(k, p.habituation_per_stimulus)
+        self.traits: list[BeetleTraits | None] = [None] * k
+        self._streams: list[tuple[np.random.Generator, ...] | None] = [None] * k
+        self.time_s = np.zeros(k)
+        self.trial_start_clock_s = np.zeros(k)
+        self._speed_state, self._wander_state = np.zeros(k), np.zeros(k)
+        self._paused = np.zeros(k, dtype=bool)
+        self._next_switch_s = np.full(k, np.inf)
         self._speed_keep = math.exp(-dt / p.speed_tau_s)
         self._wander_keep = math.exp(-dt / p.wander_tau_s)
-        self._speed_state = float(self._speed_rng.standard_normal())
-        self._wander_state = float(self._wander_rng.standard_normal())
-        self._paused = False
-        self._next_switch_s = self._draw_walking_bout()
-        self.time_s = 0.0
+        self._horizon = 10.0 * max(p.decay_tau_s, p.elytra_decay_tau_s) + p.latency_s
+        # Responses still acting, oldest first per row: onset, train length, amplitudes.
+        self._slots = 4
+        self._ev_time = np.zeros((k, self._slots))
+        self._ev_dur = np.zeros((k, self._slots))
+        self._ev_yaw = np.zeros((k, self._slots))
+        self._ev_speed = np.zeros((k, self._slots))
+        self._ev_n = np.zeros(k, dtype=int)
 
-    def _draw_walking_bout(self) -> float:
+    def set_traits(self, k: int, traits: BeetleTraits) -> None:
+        """Row ``k`` is the beetle ``traits`` describes."""
+        self.traits[k] = traits
+        self.beetle_id[k] = traits.beetle_id
+        self.antenna_gain[k] = traits.antenna_gain
+        self.elytra_gain[k] = traits.elytra_gain
+        self.free_speed[k] = traits.free_speed_mm_s
+        self.wander_sd[k] = traits.wander_yaw_sd_deg_s
+        self.habituation[k] = traits.habituation_per_stimulus
+
+    def start_trial(self, k: int, rng: np.random.Generator) -> None:
+        """Start row ``k``'s trial now (its session clock), its random streams from ``rng``."""
+        streams = rng.spawn(4)  # stimulus gains, speed, wander, pauses
+        self._streams[k] = streams
+        self.trial_start_clock_s[k] = self.session.clock_s[k]
+        self._speed_state[k] = float(streams[1].standard_normal())
+        self._wander_state[k] = float(streams[2].standard_normal())
+        self._paused[k] = False
+        self._next_switch_s[k] = self._walking_bout(k)
+        self.time_s[k] = 0.0
+        self._ev_n[k] = 0
+
+    def _walking_bout(self, k: int) -> float:
         rate = self.params.pause_rate_per_s
-        return math.inf if rate <= 0 else float(self._pause_rng.exponential(1.0 / rate))
+        return math.inf if rate <= 0 else float(self._streams[k][3].exponential(1.0 / rate))
 
-    def deliver(self, stimulus: Stimulus) -> StimulusEvent:
-        """Register a stimulus delivered now (the trial's current time)."""
-        if not isinstance(stimulus, (AntennaStimulus, ElytraStimulus)):
-            raise ValueError(f"stimulus must be an AntennaStimulus or ElytraStimulus, got {type(stimulus).__name__}")
-        p, traits = self.params, self.traits
-        multiplier = self.session.register(stimulus, self.trial_start_clock_s + self.time_s, p, traits)
-        if isinstance(stimulus, AntennaStimulus):
-            k = 0 if stimulus.side is Side.LEFT else 1
-            intra = math.sqrt(1.0 - p.inter_beetle_fraction) * p.gain_log_sd[k]
-            gain = traits.antenna_gain[k] * float(lognormal_unit(self.rng, intra)) * multiplier
-            yaw = stimulus.turn_sign * max(float(p.saturated_yaw_rate(stimulus.side, stimulus.frequency_hz)), 0.0)
-            event = StimulusEvent(self.time_s, stimulus, yaw * gain, 0.0)
-        elif isinstance(stimulus, ElytraStimulus):
-            intra = math.sqrt(1.0 - p.inter_beetle_fraction) * p.elytra_log_sd
-            gain = traits.elytra_gain * float(lognormal_unit(self.rng, intra)) * multiplier
-            event = StimulusEvent(self.time_s, stimulus, 0.0, p.elytra_gain_mm_s * gain)
-        self.events.append(event)
-        if self._paused:  # a stimulus startles a resting beetle into walking
-            self._paused = False
-            self._next_switch_s = self.time_s + self._draw_walking_bout()
-        return event
+    def deliver(self, rows, stimuli: list[Stimulus]) -> tuple[np.ndarray, np.ndarray]:
+        """Register one stimulus on each of ``rows`` now; return the responses' signed saturated
+        yaw rates (deg/s) and forward-speed increases (mm/s)."""
+        rows = np.asarray(rows, dtype=int)
+        p = self.params
+        for stimulus in stimuli:
+            if not isinstance(stimulus, (AntennaStimulus, ElytraStimulus)):
+                raise ValueError(
+                    f"stimulus must be an AntennaStimulus or ElytraStimulus, got {type(stimulus).__name__}"
+                )
+        channels = np.array([stimulus_channel(s) for s in stimuli], dtype=int)
+        multiplier = self.session.register_many(
+            rows, channels, self.trial_start_clock_s[rows] + self.time_s[rows], p, self.habituation[rows]
+        )
+        antenna = channels < 2
+        intra_sd = np.where(
+            antenna,
+            math.sqrt(1.0 - p.inter_beetle_fraction) * np.asarray(p.gain_log_sd)[np.minimum(channels, 1)],
+            math.sqrt(1.0 - p.inter_beetle_fraction) * p.elytra_log_sd,
+        )
+        z = np.array([self._streams[k][0].standard_normal() for k in rows])
+        variation = lognormal_from_normal(z, intra_sd)
+        side = np.minimum(channels, 1)
+        frequency = np.array([s.frequency_hz if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
+        sign = np.array([s.turn_sign if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
+        rate = np.where(
+            side == 0,
+            graded_rate(p.yaw_rate_knots_hz, p.yaw_rate_deg_s[0], frequency),
+            graded_rate(p.yaw_rate_knots_hz, p.yaw_rate_deg_s[1], frequency),
+        )
+        yaw = np.where(
+            antenna, sign * np.maximum(rate, 0.0) * (self.antenna_gain[rows, side] * variation * multiplier), 0.0
+        )
+        speed = np.where(antenna, 0.0, p.elytra_gain_mm_s * (self.elytra_gain[rows] * variation * multiplier))
+        self._store(rows, np.array([s.duration_s for s in stimuli]), yaw, speed)
+        woken = rows[self._paused[rows]]
+        for k in woken:  # a stimulus startles a resting beetle into walking
+            self._paused[k] = False
+            self._next_switch_s[k] = self.time_s[k] + self._walking_bout(k)
+        return yaw, speed
+
+    def _store(self, rows, duration, yaw, speed) -> None:
+        if np.any(self._ev_n[rows] >= self._slots):
+            self._compact()
+            if np.any(self._ev_n[rows] >= self._slots):
+                pad = ((0, 0), (0, self._slots))
+                for name in ("_ev_time", "_ev_dur", "_ev_yaw", "_ev_speed"):
+                    setattr(self, name, np.pad(getattr(self, name), pad))
+                self._slots *= 2
+        slot = self._ev_n[rows]
+        self._ev_time[rows, slot], self._ev_dur[rows, slot] = self.time_s[rows], duration
+        self._ev_yaw[rows, slot], self._ev_speed[rows, slot] = yaw, speed
+        self._ev_n[rows] += 1
+
+    def _expired(self) -> np.ndarray:
+        """Responses that no longer act from the next step on (they never act again)."""
+        since = (self.time_s + self.dt)[:, None] - self._ev_time
+        return since > self._ev_dur + self._horizon
+
+    def _compact(self) -> None:
+        keep = ~self._expired() & (np.arange(self._slots)[None, :] < self._ev_n[:, None])
+        order = np.argsort(~keep, axis=1, kind="stable")
+        for name in ("_ev_time", "_ev_dur", "_ev_yaw", "_ev_speed"):
+            setattr(self, name, np.take_along_axis(getattr(self, name), order, axis=1))
+        self._ev_n = keep.sum(axis=1)
 
     @staticmethod
-    def _ou(rng: np.random.Generator, n: int, keep: float, state: float) -> np.ndarray:
-        """Exact unit-variance Ornstein-Uhlenbeck steps continuing from ``state``."""
-        noise = math.sqrt(1.0 - keep * keep) * rng.standard_normal(n)
-        values, _ = lfilter([1.0], [1.0, -keep], noise, zi=[keep * state])
+    def _ou(streams, noise_sd: float, keep: float, state: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """Exact unit-variance Ornstein-Uhlenbeck steps per row, each continuing from its state."""
+        noise = np.zeros((len(steps), int(steps.max())))
+        for j, (rng, n) in enumerate(zip(streams, steps, strict=True)):
+            noise[j, :n] = noise_sd * rng.standard_normal(int(n))
+        values, _ = lfilter([1.0], [1.0, -keep], noise, axis=1, zi=(keep * state)[:, None])
         return values
 
-    def _walking_mask(self, times: np.ndarray) -> np.ndarray:
+    def _walking_mask(self, rows: np.ndarray, times: np.ndarray, steps: np.ndarray) -> np.ndarray:
         """False where the beetle pauses; walking and pausing bouts alternate (exponential)."""
-        walking = np.ones(len(times), dtype=bool)
-        start, end = times[0], times[-1]
-        while True:
-            if self._paused:
-                walking[(times >= start) & (times < self._next_switch_s)] = False
-            if self._next_switch_s > end:
-                return walking
-            start = self._next_switch_s
-            self._paused = not self._paused
-            bout = (
-                float(self._pause_rng.exponential(self.params.pause_mean_s))
-                if self._paused
-                else self._draw_walking_bout()
+        walking = np.repeat(~self._paused[rows, None], times.shape[1], axis=1)
+        ends = times[np.arange(len(rows)), steps - 1]
+        for j in np.flatnonzero(self._next_switch_s[rows] <= ends):
+            k, t = rows[j], times[j, : steps[j]]
+            walking[j] = True
+            start = t[0]
+            while True:
+                if self._paused[k]:
+                    walking[j, : steps[j]][(t >= start) & (t < self._next_switch_s[k])] = False
+                if self._next_switch_s[k] > ends[j]:
+                    break
+                start = self._next_switch_s[k]
+                self._paused[k] = not self._paused[k]
+                if self._paused[k]:
+                    bout = float(self._streams[k][3].exponential(self.params.pause_mean_s))
+                else:
+                    bout = self._walking_bout(k)
+                self._next_switch_s[k] = start + bout
+        return walking
+
+    def advance(self, rows, steps) -> tuple[np.ndarray, np.ndarray]:
+        """Desired yaw rate (deg/s) and forward speed (mm/s), (m, max steps), for the next
+        ``steps[j]`` body steps of each row; a row's values past its steps are padding.
+        The rows' sessions recover over the time walked."""
+        rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
+        if np.any(steps < 1):
+            raise ValueError(f"steps must be >= 1 body step each, got {steps.tolist()}")
+        p = self.params
+        m, n = len(rows), int(steps.max())
+        times = self.time_s[rows, None] + self.dt * np.arange(1, n + 1)
+        last = np.arange(m), steps - 1
+        streams = [self._streams[k] for k in rows]
+        speed_noise = self._ou(
+            [s[1] for s in streams],
+            math.sqrt(1.0 - self._speed_keep**2),
+            self._speed_keep,
+            self._speed_state[rows],
+            steps,
+        )
+        wander = self._ou(
+            [s[2] for s in streams],
+            math.sqrt(1.0 - self._wander_keep**2),
+            self._wander_keep,
+            self._wander_state[rows],
+            steps,
+        )
+        self._speed_state[rows], self._wander_state[rows] = speed_noise[last], wander[last]
+        walking = self._walking_mask(rows, times, steps)
+        speed = self.free_speed[rows, None] * np.maximum(1.0 + p.speed_fluctuation * speed_noise, 0.0) * walking
+        yaw = self.wander_sd[rows, None] * wander * walking
+        induced = np.zeros((m, n))
+        # Responses still acting at the first step, oldest first; each slot one kind of response.
+        ev_time, ev_dur = self._ev_time[rows], self._ev_dur[rows]
+        live = (times[:, :1] - ev_time <= ev_dur + self._horizon) & (
+            np.arange(self._slots)[None, :] < self._ev_n[rows, None]
+        )
+        order = np.argsort(~live, axis=1, kind="stable")
+        for j in range(int(live.sum(axis=1).max(initial=0))):
+            col = order[:, j : j + 1]
+            on = np.take_along_axis(live, col, axis=1)
+            amp_yaw = np.where(on, np.take_along_axis(self._ev_yaw[rows], col, axis=1), 0.0)
+            amp_speed = np.where(on, np.take_along_axis(self._ev_speed[rows], col, axis=1), 0.0)
+            elytra = amp_speed != 0.0
+            shape = train_response(
+                times - np.take_along_axis(ev_time, col, axis=1),
+                p.latency_s,
+                np.where(elytra, p.elytra_rise_tau_s, p.rise_tau_s),
+                np.take_along_axis(ev_dur, col, axis=1),
+                np.where(elytra, p.elytra_decay_tau_s, p.decay_tau_s),
             )
-            self._next_switch_s = start + bout
-
-    def advance(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Desired yaw rate (deg/s) and forward speed (mm/s) for the next ``n`` physics steps."""
-        p, traits = self.params, self.traits
-        times = self.time_s + self.dt * np.arange(1, n + 1)
-        speed_noise = self._ou(self._speed_rng, n, self._speed_keep, self._speed_state)
-        wander = self._ou(self._wander_rng, n, self._wander_keep, self._wander_state)
-        self._speed_state, self._wander_state = float(speed_noise[-1]), float(wander[-1])
-        walking = self._walking_mask(times)
-
-        speed = traits.free_speed_mm_s * np.maximum(1.0 + p.speed_fluctuation * speed_noise, 0.0) * walking
-        yaw = traits.wander_yaw_sd_deg_s * wander * walking
-        induced_yaw = np.zeros(n)
-        horizon = 10.0 * max(p.decay_tau_s, p.elytra_decay_tau_s)
-        for event in self.events:
-            since = times - event.time_s
-            if since[0] > event.stimulus.duration_s + p.latency_s + horizon:
-                continue
-            if event.yaw_amplitude_deg_s:
-                shape = train_response(since, p.latency_s, p.rise_tau_s, event.stimulus.duration_s, p.decay_tau_s)
-                induced_yaw += event.yaw_amplitude_deg_s * shape
-            if event.speed_amplitude_mm_s:
-                shape = train_response(
-                    since, p.latency_s, p.elytra_rise_tau_s, event.stimulus.duration_s, p.elytra_decay_tau_s
-                )
-                speed += event.speed_amplitude_mm_s * shape
-        speed += p.turn_run_mm_per_deg * np.abs(induced_yaw)
-        self.time_s = float(times[-1])
-        return yaw + induced_yaw, speed
+            induced += amp_yaw * shape
+            speed += amp_speed * shape
+        speed += p.turn_run_mm_per_deg * np.abs(induced)
+        self.time_s[rows] = times[last]
+        self.session.recover_to(self.trial_start_clock_s[rows] + self.time_s[rows], p, rows)
+        return yaw + induced, speed

@@ -7,6 +7,8 @@ For each chunk the CPG computes every physics step's joint targets in numpy, the
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import mujoco
@@ -16,6 +18,7 @@ from mujoco import rollout
 from beetle_sim.anatomy import Anatomy
 from beetle_sim.body import SimOptions, actuator_names, build_scene_spec
 from beetle_sim.gait import CPG, GaitParams
+from beetle_sim.validation import check_count
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -38,7 +41,15 @@ def quat_heading(quat: np.ndarray) -> np.ndarray:
 
 
 class Walker:
-    """One simulated beetle walking on the Styrofoam sheet."""
+    """K simulated beetle bodies on the Styrofoam sheet, stepped together (K = 1 by default).
+
+    Each body has its own CPG and physics state. ``advance_many`` computes every body's controls
+    and steps each through ``mujoco.rollout`` on a pool of ``threads`` (the rollout releases the
+    GIL, so the bodies run on all cores); one rollout call per body keeps that body's solver
+    warm-start its own, so a body's trajectory is bit-identical whatever else is in the batch
+    and however its time is chunked (``tests/test_walk.py``). ``advance`` and ``walk`` are the
+    one-body API on body 0.
+    """
 
     backend = "physics"
 
@@ -47,12 +58,17 @@ class Walker:
         anatomy: Anatomy | None = None,
         options: SimOptions | None = None,
         gait: GaitParams | None = None,
+        num_bodies: int = 1,
+        threads: int | None = None,
     ):
+        check_count("num_bodies", num_bodies, 1, 100_000)
         self.anatomy = anatomy or Anatomy()
         self.options = options or SimOptions()
         self.model = build_scene_spec(self.anatomy, self.options).compile()
         self.data = mujoco.MjData(self.model)
-        self.cpg = CPG(self.anatomy, gait)
+        """Body 0's state after each advance (rendering and inspection read it)."""
+        self.num_bodies = num_bodies
+        self.cpgs = [CPG(self.anatomy, gait) for _ in range(num_bodies)]
         self.dt = self.model.opt.timestep
         # Names resolved once: the CPG emits targets in actuator_names() order.
         self._ctrl_order = np.array([self.model.actuator(name).id for name in actuator_names()])
@@ -62,70 +78,137 @@ class Walker:
         self._quat = slice(self._pos.stop, self._pos.stop + 4)
         self._stand = self.model.key("stand").id
         self.state_size = mujoco.mj_stateSize(self.model, _STATE)
+        self.states = np.zeros((num_bodies, self.state_size))
+        self.warmstart = np.zeros((num_bodies, self.model.nv))
+        self.unstable_bodies = np.zeros(num_bodies, dtype=bool)
+        if threads is None:
+            threads = min(num_bodies, os.cpu_count() or 1)
+        check_count("threads", threads, 1, 1024)
+        self.threads = threads
+        self._scratch = [mujoco.MjData(self.model) for _ in range(threads)]
+        self._pool = ThreadPoolExecutor(threads, thread_name_prefix="beetle-physics") if threads > 1 else None
         self.on_states = None
-        """Optional callback given each chunk's physics states (n, nstate), e.g. for video."""
-        self.reset()
+        """Optional callback given body 0's physics states of each chunk (n, nstate), e.g. for video."""
+        for index in range(num_bodies):
+            self.reset(index=index)
 
-    def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0) -> None:
-        """Stand still in the neutral stance; a seed perturbs the oscillators' starting phases.
+    @property
+    def cpg(self) -> CPG:
+        return self.cpgs[0]
+
+    @property
+    def unstable(self) -> bool:
+        """Body 0 went unstable (non-finite state, or MuJoCo reset it: time ran backwards)."""
+        return bool(self.unstable_bodies[0])
+
+    def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0, index: int = 0) -> None:
+        """Stand body ``index`` still in the neutral stance; a seed perturbs its oscillators' phases.
 
         ``xy_mm`` (default: the arena's spawn point) and ``heading_rad`` place the thorax.
         """
-        mujoco.mj_resetDataKeyframe(self.model, self.data, self._stand)
+        data = self._scratch[0]
+        mujoco.mj_resetDataKeyframe(self.model, data, self._stand)
         adr = self.model.joint("root").qposadr[0]
         if xy_mm is not None:
-            self.data.qpos[adr : adr + 2] = xy_mm
-        self.data.qpos[adr + 3 : adr + 7] = [math.cos(heading_rad / 2), 0.0, 0.0, math.sin(heading_rad / 2)]
+            data.qpos[adr : adr + 2] = xy_mm
+        data.qpos[adr + 3 : adr + 7] = [math.cos(heading_rad / 2), 0.0, 0.0, math.sin(heading_rad / 2)]
+        mujoco.mj_forward(self.model, data)
+        mujoco.mj_getState(self.model, data, self.states[index], _STATE)
+        self.warmstart[index] = data.qacc_warmstart
+        self.cpgs[index].reset(None if seed is None else np.random.default_rng(seed))
+        self.unstable_bodies[index] = False
+        if index == 0:
+            self._sync_body0()
+
+    def _sync_body0(self) -> None:
+        mujoco.mj_setState(self.model, self.data, self.states[0], _STATE)
+        self.data.qacc_warmstart[:] = self.warmstart[0]
         mujoco.mj_forward(self.model, self.data)
-        self.cpg.reset(None if seed is None else np.random.default_rng(seed))
-        self.unstable = False
 
     @property
     def time_s(self) -> float:
-        return float(self.data.time)
+        return float(self.states[0, 0])
 
-    def controls(self, forward: np.ndarray, turn: np.ndarray) -> np.ndarray:
-        """Advance the CPG over len(forward) steps and return their controls (n, nu)."""
-        phases, strokes = self.cpg.advance(forward, turn, self.dt)
-        targets = self.cpg.joint_targets(phases, strokes)
+    def controls(self, forward: np.ndarray, turn: np.ndarray, index: int = 0) -> np.ndarray:
+        """Advance body ``index``'s CPG over len(forward) steps and return their controls (n, nu)."""
+        phases, strokes = self.cpgs[index].advance(forward, turn, self.dt)
+        targets = self.cpgs[index].joint_targets(phases, strokes)
         control = np.empty((len(forward), self.model.nu))
         control[:, self._ctrl_order] = targets
         return control
 
-    def step_controls(self, control: np.ndarray) -> np.ndarray:
-        """Step the physics through precomputed controls (n, nu); return the states (n, nstate)."""
-        start = np.empty(self.state_size)
-        mujoco.mj_getState(self.model, self.data, start, _STATE)
+    def _roll(self, index: int, control: np.ndarray, data: mujoco.MjData) -> np.ndarray:
+        """Step body ``index`` through ``control`` (n, nu) on ``data``; return its states (n, nstate)."""
+        start = self.states[index]
         states, _ = rollout.rollout(
-            self.model,
-            self.data,
-            start[None],
-            control[None],
-            initial_warmstart=self.data.qacc_warmstart[None],
+            self.model, data, start[None], control[None], initial_warmstart=self.warmstart[index][None]
         )
         states = states[0]
-        mujoco.mj_setState(self.model, self.data, states[-1], _STATE)
+        self.warmstart[index] = data.qacc_warmstart
+        times = states[:, 0]
+        # MuJoCo resets a diverging simulation inside the rollout (time starts again): that,
+        # or any non-finite value, is a blow-up, never a result.
+        if not (np.all(np.isfinite(states)) and times[0] > start[0] and np.all(np.diff(times) > 0)):
+            self.unstable_bodies[index] = True
+        self.states[index] = states[-1]
+        return states
+
+    def step_controls(self, control: np.ndarray) -> np.ndarray:
+        """Step body 0 through precomputed controls (n, nu); return the states (n, nstate)."""
+        states = self._roll(0, control, self._scratch[0])
+        self._sync_body0()
         self.data.ctrl[:] = control[-1]
-        mujoco.mj_forward(self.model, self.data)
-        if not np.all(np.isfinite(states[-1])):
-            self.unstable = True
         if self.on_states is not None:
             self.on_states(states)
         return states
 
     def advance(self, forward, turn) -> Pose:
-        """Walk len(forward) physics steps with the per-step drive given; return every pose."""
+        """Walk body 0 len(forward) physics steps with the per-step drive given; return every pose."""
         forward = np.asarray(forward, dtype=float)
         turn = np.broadcast_to(np.asarray(turn, dtype=float), forward.shape)
         states = self.step_controls(self.controls(forward, turn))
         return self.pose_of(states)
 
+    def advance_many(self, indices, forward: np.ndarray, turn: np.ndarray, steps: np.ndarray) -> Pose:
+        """Walk bodies ``indices`` ``steps[j]`` physics steps each under drives (m, n_max).
+
+        Returns (m, n_max) poses; a body's samples past its own steps repeat its last pose.
+        """
+        indices = [int(i) for i in np.atleast_1d(indices)]
+        forward, turn = np.asarray(forward, dtype=float), np.asarray(turn, dtype=float)
+        steps = np.asarray(steps, dtype=int)
+        n_max = forward.shape[1]
+        out = np.empty((len(indices), n_max, self.state_size))
+
+        def run(j: int, data: mujoco.MjData) -> None:
+            k, n = indices[j], int(steps[j])
+            states = self._roll(k, self.controls(forward[j, :n], turn[j, :n], k), data)
+            out[j, :n], out[j, n:] = states, states[-1]
+
+        if self._pool is None or len(indices) == 1:
+            for j in range(len(indices)):
+                run(j, self._scratch[0])
+        else:
+            shares = [range(t, len(indices), self.threads) for t in range(self.threads)]
+            jobs = [
+                self._pool.submit(lambda js, d: [run(j, d) for j in js], js, d)
+                for js, d in zip(shares, self._scratch, strict=True)
+            ]
+            for job in jobs:
+                job.result()
+        if 0 in indices:
+            self._sync_body0()
+            if self.on_states is not None:
+                j = indices.index(0)
+                self.on_states(out[j, : int(steps[j])])
+        return self.pose_of(out)
+
     def pose_of(self, states: np.ndarray) -> Pose:
-        pos = states[:, self._pos]
-        return Pose(states[:, 0], pos[:, 0], pos[:, 1], pos[:, 2], quat_heading(states[:, self._quat]))
+        pos = states[..., self._pos]
+        return Pose(states[..., 0], pos[..., 0], pos[..., 1], pos[..., 2], quat_heading(states[..., self._quat]))
 
     def walk(self, seconds: float, forward: float, turn: float, chunk_s: float = 1.0) -> Pose:
-        """Walk for ``seconds`` at a constant drive; poses at every physics step."""
+        """Walk body 0 for ``seconds`` at a constant drive; poses at every physics step."""
         n_total = round(seconds / self.dt)
         chunk = max(1, round(chunk_s / self.dt))
         parts = []
@@ -133,6 +216,17 @@ class Walker:
             n = min(chunk, n_total - start)
             parts.append(self.advance(np.full(n, forward), np.full(n, turn)))
         return Pose(*(np.concatenate([getattr(p, f) for p in parts]) for f in Pose.__dataclass_fields__))
+
+    def close(self) -> None:
+        """Stop the thread pool (also done when the walker is garbage-collected)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def __del__(self):
+        pool = getattr(self, "_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=False)
 
 
 def window_speed(time_s: np.ndarray, x_mm: np.ndarray, y_mm: np.ndarray, window_s: float = 0.1) -> np.ndarray:

@@ -21,6 +21,7 @@ import numpy as np
 
 from beetle_sim.controllers.base import ELYTRA_ACTION, antenna_action, pose_from_observation
 from beetle_sim.envs.path import Path
+from beetle_sim.envs.task import LOOKAHEAD_MM
 from beetle_sim.validation import check_range
 
 STEER_THRESHOLD_DEG = 25.0
@@ -51,7 +52,7 @@ class PController:
         self,
         path: Path,
         kp: float = 0.5,
-        lookahead_mm: float = 60.0,
+        lookahead_mm: float = LOOKAHEAD_MM,
         arrive_mm: float = 20.0,
         threshold_deg: float = STEER_THRESHOLD_DEG,
         name: str = "pcontroller",

@@ -1,6 +1,7 @@
 """Motion capture as the paper had it: 100 Hz poses, noise, marker loss, a 0.1 s moving average.
 
 The controller and the metrics see only this, never the true state (2.4, 2.5, Fig. S1).
+``MotionCapture`` tracks K trials at once (rows), each with its own random stream.
 """
 
 from __future__ import annotations
@@ -41,71 +42,96 @@ class MocapParams:
 
 
 class MotionCapture:
-    """One trial's tracker: call ``observe`` with each stretch of true poses, in order."""
+    """The trackers of K trials: ``start`` a row's trial, then ``observe`` its true poses in order."""
 
-    def __init__(self, params: MocapParams, rng: np.random.Generator):
+    def __init__(self, params: MocapParams, num: int = 1):
         self.params = params
-        self.rng = rng
+        self.num = num
         p = params
-        self.loss_fraction = float(rng.beta(p.loss_alpha, p.loss_beta))
-        dt = 1.0 / p.rate_hz
-        recover = 1.0 / p.loss_burst_s
-        lose = recover * self.loss_fraction / max(1.0 - self.loss_fraction, 1e-9)
-        self._p_lose = 1.0 - math.exp(-lose * dt)
-        self._p_recover = 1.0 - math.exp(-recover * dt)
-        self._lost = bool(rng.random() < self.loss_fraction)
-        self._width = max(1, round(p.filter_window_s * p.rate_hz))
+        self.width = max(1, round(p.filter_window_s * p.rate_hz))
+        self._p_recover = 1.0 - math.exp(-(1.0 / p.loss_burst_s) / p.rate_hz)
+        self._rngs: list[np.random.Generator | None] = [None] * num
+        self.loss_fraction = np.zeros(num)
+        self._p_lose = np.zeros(num)
+        self._lost = np.zeros(num, dtype=bool)
         # The last width-1 frames (values and whether they had a pose), for the trailing window.
-        self._history = np.zeros((self._width - 1, 4))
-        self._history_valid = np.zeros(self._width - 1, dtype=bool)
-        self.frames = 0
-        self.lost_frames = 0
-        self.filtered: np.ndarray | None = None
+        self._history = np.zeros((num, self.width - 1, 4))
+        self._history_valid = np.zeros((num, self.width - 1), dtype=bool)
+        self.frames = np.zeros(num, dtype=int)
+        self.lost_frames = np.zeros(num, dtype=int)
+        self.filtered = np.zeros((num, 3))
+        self._started = np.zeros(num, dtype=bool)
 
-    @property
-    def lost_frame_fraction(self) -> float:
-        return self.lost_frames / self.frames if self.frames else 0.0
+    def start(self, k: int, rng: np.random.Generator) -> None:
+        """A new trial on row ``k``: its loss rate drawn, nothing tracked yet."""
+        p = self.params
+        self._rngs[k] = rng
+        fraction = float(rng.beta(p.loss_alpha, p.loss_beta))
+        self.loss_fraction[k] = fraction
+        recover = 1.0 / p.loss_burst_s
+        lose = recover * fraction / max(1.0 - fraction, 1e-9)
+        self._p_lose[k] = 1.0 - math.exp(-lose / p.rate_hz)
+        self._lost[k] = bool(rng.random() < fraction)
+        self._history[k], self._history_valid[k] = 0.0, False
+        self.frames[k], self.lost_frames[k] = 0, 0
+        self._started[k] = False
 
-    def observe(self, x_mm: np.ndarray, y_mm: np.ndarray, heading_rad: np.ndarray) -> np.ndarray:
-        """Track the true poses (sampled at the capture rate); return filtered poses (n, 3).
+    def lost_frame_fraction(self, rows=None) -> np.ndarray:
+        rows = slice(None) if rows is None else rows
+        return self.lost_frames[rows] / np.maximum(self.frames[rows], 1)
+
+    def observe(self, rows, true: np.ndarray, frames: np.ndarray) -> np.ndarray:
+        """Track true poses (m, n, 3: x, y mm, heading rad) at the capture rate, ``frames[j]`` of
+        them valid for row j; return the filtered poses (m, n, 3) (past a row's frames: padding).
 
         A frame's filtered pose is the mean of the tracked poses in the trailing window (heading
         as a circular mean); with none in the window the last filtered pose is held.
         """
-        n = len(x_mm)
+        rows, frames = np.asarray(rows, dtype=int), np.asarray(frames, dtype=int)
         p = self.params
-        draws = self.rng.random(n)
-        sd = [p.position_noise_mm, p.position_noise_mm, math.radians(p.heading_noise_deg)]
-        noise = self.rng.standard_normal((n, 3)) * sd
-        lost = np.empty(n, dtype=bool)
-        state = self._lost
-        for k in range(n):  # two-state Markov chain of marker loss
-            state = bool(draws[k] >= self._p_recover) if state else bool(draws[k] < self._p_lose)
-            lost[k] = state
-        self._lost = state
-        self.frames += n
-        self.lost_frames += int(lost.sum())
+        m, n, _ = true.shape
+        draws, noise = np.zeros((m, n)), np.zeros((m, n, 3))
+        sd = np.array([p.position_noise_mm, p.position_noise_mm, math.radians(p.heading_noise_deg)])
+        for j, k in enumerate(rows):
+            rng, count = self._rngs[k], int(frames[j])
+            draws[j, :count] = rng.random(count)
+            noise[j, :count] = rng.standard_normal((count, 3)) * sd
+        valid = np.arange(n)[None, :] < frames[:, None]
+        lost = np.zeros((m, n), dtype=bool)
+        state, p_lose = self._lost[rows].copy(), self._p_lose[rows]
+        for i in range(n):  # the two-state Markov chain of marker loss
+            new = np.where(state, draws[:, i] >= self._p_recover, draws[:, i] < p_lose)
+            state = np.where(valid[:, i], new, state)
+            lost[:, i] = new & valid[:, i]
+        self._lost[rows] = state
+        self.frames[rows] += frames
+        self.lost_frames[rows] += lost.sum(axis=1)
 
-        heading = heading_rad + noise[:, 2]
-        values = np.stack([x_mm + noise[:, 0], y_mm + noise[:, 1], np.sin(heading), np.cos(heading)], axis=1)
-        all_values = np.concatenate([self._history, values])
-        all_valid = np.concatenate([self._history_valid, ~lost])
-        weighted = np.concatenate([np.zeros((1, 5)), np.cumsum(np.c_[all_values * all_valid[:, None], all_valid], 0)])
-        w = self._width
-        sums = weighted[w:] - weighted[:-w]  # window ending at each new frame
-        count = sums[:, 4]
+        first = ~self._started[rows]
+        if np.any(first):  # before the first tracked frame: the placement pose
+            self.filtered[rows[first]] = true[first, 0]
+            self._started[rows] = True
+        heading = true[..., 2] + noise[..., 2]
+        values = np.stack(
+            [true[..., 0] + noise[..., 0], true[..., 1] + noise[..., 1], np.sin(heading), np.cos(heading)], -1
+        )
+        all_values = np.concatenate([self._history[rows], values], axis=1)
+        all_valid = np.concatenate([self._history_valid[rows], ~lost & valid], axis=1)
+        weighted = np.cumsum(np.concatenate([all_values * all_valid[..., None], all_valid[..., None]], axis=-1), axis=1)
+        weighted = np.concatenate([np.zeros((m, 1, 5)), weighted], axis=1)
+        w = self.width
+        sums = weighted[:, w:] - weighted[:, :-w]  # the window ending at each new frame
+        count = sums[..., 4]
         have = count > 0
-        means = sums[:, :4] / np.where(have, count, 1.0)[:, None]
-        filtered = np.stack([means[:, 0], means[:, 1], np.arctan2(means[:, 2], means[:, 3])], axis=1)
-        if self.filtered is None:  # before the first tracked frame: the placement pose
-            self.filtered = np.array([x_mm[0], y_mm[0], heading_rad[0]])
+        means = sums[..., :4] / np.where(have, count, 1.0)[..., None]
+        filtered = np.stack([means[..., 0], means[..., 1], np.arctan2(means[..., 2], means[..., 3])], axis=-1)
         # Hold the last filtered pose through windows without any tracked frame.
-        idx = np.where(have, np.arange(n), -1)
-        idx = np.maximum.accumulate(idx)
-        out = np.where((idx >= 0)[:, None], filtered[np.maximum(idx, 0)], self.filtered)
-        self.filtered = out[-1].copy()
-        keep = w - 1
-        if keep:
-            self._history = all_values[-keep:]
-            self._history_valid = all_valid[-keep:]
+        hold = np.maximum.accumulate(np.where(have, np.arange(n)[None, :], -1), axis=1)
+        picked = np.take_along_axis(filtered, np.maximum(hold, 0)[..., None], axis=1)
+        out = np.where((hold >= 0)[..., None], picked, self.filtered[rows][:, None, :])
+        self.filtered[rows] = out[np.arange(m), frames - 1]
+        if w > 1:
+            take = frames[:, None] + np.arange(w - 1)[None, :]
+            self._history[rows] = np.take_along_axis(all_values, take[..., None], axis=1)
+            self._history_valid[rows] = np.take_along_axis(all_valid, take, axis=1)
         return out

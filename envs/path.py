@@ -131,3 +131,45 @@ class Path:
         order = np.argsort(arc, kind="stable")
         s, d = arc[order], np.abs(lateral[order])
         return float(np.sum(0.5 * (d[1:] + d[:-1]) * np.diff(s)))
+
+
+class NearProjector:
+    """``Path.project`` for many points at once, through a k-d tree of points along the path:
+    only the segments holding the ``candidates`` nearest of them are measured exactly. Equal to
+    the brute-force projection wherever the nearest segment holds one of them (points near the
+    path, where a beetle is; ``tests/test_batched.py``)."""
+
+    def __init__(self, path: Path, spacing_mm: float = 2.0, candidates: int = 6):
+        from scipy.spatial import cKDTree
+
+        self.path = path
+        pts, seg_of = [], []
+        for k, (start, seg, length) in enumerate(zip(path._start, path._seg, path._seg_len, strict=True)):
+            m = max(1, math.ceil(length / spacing_mm))
+            pts.append(start + np.linspace(0.0, 1.0, m, endpoint=False)[:, None] * seg)
+            seg_of.append(np.full(m, k))
+        pts.append(path.points[-1:])
+        seg_of.append([len(path._seg) - 1])
+        self.tree = cKDTree(np.concatenate(pts))
+        self.seg_of = np.concatenate(seg_of)
+        self.candidates = candidates
+
+    def project(self, xy_mm):
+        p = np.asarray(xy_mm, dtype=float)
+        flat = p.reshape(-1, 2)
+        _, near = self.tree.query(flat, k=self.candidates)
+        segs = self.seg_of[near]  # (n, c) candidate segments
+        start, seg, length = self.path._start[segs], self.path._seg[segs], self.path._seg_len[segs]
+        rel = flat[:, None, :] - start
+        t = np.clip(np.einsum("ncd,ncd->nc", rel, seg) / length**2, 0.0, 1.0)
+        offset = rel - t[..., None] * seg
+        dist2 = np.einsum("ncd,ncd->nc", offset, offset)
+        best = np.argmin(dist2, axis=1)
+        rows = np.arange(len(flat))
+        k, tk, off, sk = segs[rows, best], t[rows, best], offset[rows, best], seg[rows, best]
+        cross = sk[:, 0] * off[:, 1] - sk[:, 1] * off[:, 0]
+        lateral = np.sign(cross) * np.sqrt(dist2[rows, best])
+        arc = self.path._cum[k] + tk * self.path._seg_len[k]
+        heading = np.arctan2(sk[:, 1], sk[:, 0])
+        shape = p.shape[:-1]
+        return arc.reshape(shape), lateral.reshape(shape), heading.reshape(shape)

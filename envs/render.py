@@ -66,7 +66,7 @@ class TopDownRenderer:
             self._connect(scene, a, b, 1.5, _PATH_RGBA, 0.5)
         for centre, rgba in ((env.path.origin_mm, _ORIGIN_RGBA), (env.path.destination_mm, _GOAL_RGBA)):
             self._add(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [env.goal_radius_mm, 0.2, 0], [*centre, 0.3], rgba)
-        trail = np.concatenate(env._trial.filtered)[:, 1:3] if env._trial.filtered else np.zeros((0, 2))
+        trail = env.trail()[:, 1:3]
         trail = trail[:: max(1, len(trail) // 300)]
         for a, b in itertools.pairwise(trail):
             self._connect(scene, a, b, 1.2, _TRAIL_RGBA, 0.8)

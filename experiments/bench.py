@@ -8,6 +8,12 @@ model, drive map, motion capture, observation and reward included; resets too); 
 the reduced (planar-kinematics) backend as RL trains on it, ``BatchedReducedEnv`` stepping
 ``BATCH_ENVS`` protocol-style sessions at once on the same core (``reduced_env_rtf``: simulated
 seconds of all of them per wall second); ``reduced_single`` is one ``SinePathEnv(backend="reduced")``.
+
+Then the process is let onto every core for the batched physics: ``physics_batched`` is
+``BatchedPhysicsEnv`` stepping ``PHYSICS_BATCH`` protocol sessions (K MuJoCo bodies on all cores)
+under the same random actions, beside ``bare_batched``, a bare multi-threaded ``mujoco.rollout``
+of the same K bodies through precomputed controls (its ceiling); the ratios are to the single
+physics env above (``physics_batched_vs_env``) and to that ceiling.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from beetle_sim.gait import Drive
 from beetle_sim.walker import Walker
 
 BATCH_ENVS = 256
+PHYSICS_BATCH = 8
 BENCH_DRIVE = Drive(forward=0.6, turn=0.2)
 """A walking, gently turning beetle: all legs stepping, contacts changing."""
 
@@ -69,15 +76,16 @@ def _time_env(env, seconds: float) -> tuple[float, int, float]:
     (resetting as episodes end); return wall time, env steps and simulated seconds."""
     rng = np.random.default_rng(0)
     env.reset(seed=0)
-    simulated, steps = 0.0, 0
+    simulated, steps, before = 0.0, 0, 0.0
     t0 = time.perf_counter()
     while simulated < seconds:
-        before = env.unwrapped._trial.time_s
         _, _, terminated, truncated, info = env.step(int(rng.integers(env.action_space.n)))
         simulated += info["time_s"] - before
+        before = info["time_s"]
         steps += 1
         if terminated or truncated:
             env.reset(seed=steps)
+            before = 0.0
     return time.perf_counter() - t0, steps, simulated
 
 
@@ -90,11 +98,50 @@ def _time_batched(env, seconds: float) -> tuple[float, float]:
     simulated = 0.0
     t0 = time.perf_counter()
     while simulated < seconds:
-        before, step = env.time.copy(), env.t_update.copy()
+        before, step = env.task.time_s.copy(), env.task.t_update.copy()
         _, _, dones, infos = env.step(rng.integers(env.action_space.n, size=env.num_envs))
         ended = [infos[e]["navigation_time_s"] - before[e] for e in np.flatnonzero(dones)]
         simulated += float(step[~dones].sum()) + sum(ended)
     return time.perf_counter() - t0, simulated
+
+
+def _time_bare_batched(walker: Walker, starts: np.ndarray, controls: np.ndarray, threads: int) -> float:
+    datas = [mujoco.MjData(walker.model) for _ in range(threads)]
+    with rollout.Rollout(nthread=threads) as pool:
+        t0 = time.perf_counter()
+        pool.rollout(walker.model, datas, starts, controls)
+        return time.perf_counter() - t0
+
+
+def run_batched_physics(seconds: float, repeats: int) -> dict:
+    """The batched physics env on every allowed core, beside the bare multi-threaded rollout."""
+    from beetle_sim.envs.batched import BatchedPhysicsEnv
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    env = BatchedPhysicsEnv(num_envs=PHYSICS_BATCH, t_updates=(1.0,), population_seed=0)
+    walker = Walker(num_bodies=PHYSICS_BATCH)
+    n = round(seconds / walker.dt)
+    starts, controls = [], []
+    for k in range(PHYSICS_BATCH):
+        walker.reset(seed=k, index=k)
+        starts.append(walker.states[k].copy())
+        controls.append(walker.controls(np.full(n, BENCH_DRIVE.forward), np.full(n, BENCH_DRIVE.turn), k))
+    starts, controls = np.stack(starts), np.stack(controls)
+    _time_batched(env, 2.0 * PHYSICS_BATCH)
+    batched, bare = [], []
+    for _ in range(repeats):
+        wall, simulated = _time_batched(env, seconds * PHYSICS_BATCH)
+        batched.append(simulated / wall)
+        bare.append(seconds * PHYSICS_BATCH / _time_bare_batched(walker, starts, controls, cores))
+    env.close()
+    walker.close()
+    return {
+        "physics_batched_rtf": statistics.median(batched),
+        "bare_batched_rtf": statistics.median(bare),
+        "physics_batched_vs_bare": statistics.median(batched) / statistics.median(bare),
+        "physics_batch_envs": PHYSICS_BATCH,
+        "physics_batch_cores": cores,
+    }
 
 
 def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
@@ -154,8 +201,13 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--seconds must be in [0.1, 600], got {args.seconds}")
     if not 1 <= args.repeats <= 100:
         raise ValueError(f"--repeats must be in [1, 100], got {args.repeats}")
+    allowed = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
     cpu = pin_to_one_core(args.cpu)
     result = run_bench(args.seconds, args.repeats)
+    if allowed is not None:
+        os.sched_setaffinity(0, allowed)  # the batched physics runs on every core
+    result.update(run_batched_physics(args.seconds, args.repeats))
+    result["physics_batched_vs_env"] = result["physics_batched_rtf"] / result["env_rtf"]
     result.update({"cpu": cpu, "machine": platform.processor() or platform.machine(), "mujoco": mujoco.__version__})
     print(f"bench: {args.seconds:g} simulated s per case, median of {args.repeats}, one core (cpu {cpu})")
     print(f"{'case':<8}{'sim s / wall s':>16}{'us / step':>12}")
@@ -170,6 +222,13 @@ def run(args: argparse.Namespace) -> dict:
     print(
         f"{'reduced1':<8}{result['reduced_single_env_rtf']:>16.1f}{'':>12}  (one reduced env alone: "
         f"{result['reduced_single_vs_physics_env']:.1f}x the physics env)"
+    )
+    print(
+        f"{f'physics{PHYSICS_BATCH}':<8}{result['physics_batched_rtf']:>16.1f}{'':>12}  (batched physics, "
+        f"{PHYSICS_BATCH} bodies on {result['physics_batch_cores']} cores: "
+        f"{result['physics_batched_vs_env']:.2f}x the physics env, "
+        f"{100 * result['physics_batched_vs_bare']:.0f} % of the bare multi-threaded rollout, "
+        f"{result['bare_batched_rtf']:.1f})"
     )
     print(
         f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping; the sine-path env adds "

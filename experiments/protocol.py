@@ -15,16 +15,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from beetle_sim.envs.sine_path import UNILATERAL_LIMIT
+from beetle_sim.envs.task import LOOKAHEAD_MM, REST_S, T_UPDATES, TRIALS_PER_BEETLE, UNILATERAL_LIMIT
 
 KPS = (0.25, 0.50, 0.75)
-T_UPDATES = (1.0, 1.5, 2.0)
 PAIRS = tuple((kp, t) for t in T_UPDATES for kp in KPS)
 """The nine control-parameter pairs (2.4)."""
 MARKER_LOSS_LIMIT = 0.20
 """Trials whose markers were mis-tracked more than 20 % of the time are excluded (2.5)."""
-REST_S = 300.0
-"""Rest after each trial (2.4)."""
 SAMPLE_S = 0.5
 """Distance to path and speed are sampled every 500 ms (2.5)."""
 TURN_WINDOW_S = 0.6
@@ -35,12 +32,12 @@ characterisation's window, beetle_sim.characterization)."""
 @dataclass(frozen=True)
 class SweepConfig:
     beetles: int = 19
-    trials: int = 12
+    trials: int = TRIALS_PER_BEETLE
     controller: str = "pcontroller"
     seed: int = 0
     population_seed: int = 0
     fixed_hz: float = 25.0
-    lookahead_mm: float = 60.0
+    lookahead_mm: float = LOOKAHEAD_MM
     response_overrides: dict = field(default_factory=dict)
     """ResponseParams fields changed from the fitted model (sensitivity runs)."""
     backend: str = "physics"
@@ -165,7 +162,7 @@ def trial_metrics(info: dict, path) -> dict:
 
 
 class TrialRunner:
-    """Runs trials on one simulated beetle (one MuJoCo model) with the envs they need."""
+    """Runs trials on one simulated beetle (one MuJoCo model) through one env."""
 
     def __init__(self, config: SweepConfig):
         from beetle_sim.beetle import make_beetle
@@ -174,22 +171,16 @@ class TrialRunner:
         self.config = config
         params = load_response_params(**config.response_overrides)
         self.beetle = make_beetle(config.backend, config.population_seed, params)
-        self._envs = {}
+        self._env = None
         self._policy = None
 
-    def env(self, t_update: float, reverse: bool, action_type: str = "continuous"):
+    def env(self, action_type: str):
+        """The runner's env, made on first use with the controller's action space."""
         from beetle_sim.envs.sine_path import SinePathEnv
 
-        key = (t_update, reverse, action_type)
-        if key not in self._envs:
-            self._envs[key] = SinePathEnv(
-                t_update=t_update,
-                action_type=action_type,
-                reverse=reverse,
-                backend=self.config.backend,
-                beetle=self.beetle,
-            )
-        return self._envs[key]
+        if self._env is None or self._env.action_type != action_type:
+            self._env = SinePathEnv(action_type=action_type, backend=self.config.backend, beetle=self.beetle)
+        return self._env
 
     def controller(self, spec: TrialSpec, path):
         """The configured controller for one trial (a policy is loaded once per runner)."""
@@ -206,17 +197,15 @@ class TrialRunner:
     def run(self, spec: TrialSpec, session: dict | None) -> dict:
         """One trial; ``session`` is the beetle's state after its previous trial (None: new)."""
         from beetle_sim import __version__
-        from beetle_sim.response import SessionState
 
-        probe = self.env(spec.t_update, spec.reverse)
-        controller = self.controller(spec, probe.path)
-        env = self.env(spec.t_update, spec.reverse, controller.action_type)
+        options = {"beetle_id": spec.beetle, "t_update": spec.t_update, "reverse": spec.reverse}
         if session is None:
-            options = {"beetle_id": spec.beetle, "new_session": True}
+            options["new_session"] = True
         else:
-            self.beetle.select(spec.beetle, new_session=True)
-            self.beetle.session = SessionState.from_dict(session)
-            options = {"beetle_id": spec.beetle, "new_session": False, "rest_s": REST_S}
+            options.update(new_session=True, session=session, rest_s=REST_S)
+        path = self.env("continuous").task.paths[int(spec.reverse)]
+        controller = self.controller(spec, path)
+        env = self.env(controller.action_type)
         started = time.perf_counter()
         obs, info = env.reset(seed=spec.seed, options=options)
         controller.reset()

@@ -19,8 +19,8 @@ from beetle_sim.response import ResponseParams
 
 def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("sweep", parents=[common], help="the paper's Kp x t_update experiment, Table S2 and figures")
-    p.add_argument("--beetles", type=int, default=19)
-    p.add_argument("--trials", type=int, default=12, help="trials per beetle")
+    p.add_argument("--beetles", type=int, default=SweepConfig.beetles)
+    p.add_argument("--trials", type=int, default=SweepConfig.trials, help="trials per beetle")
     p.add_argument("--controller", default="pcontroller", help="pcontroller, fixed, none or random")
     p.add_argument("--fixed-hz", type=float, default=25.0, help="frequency of the fixed-stimulus baseline")
     p.add_argument("--workers", type=int, default=2)
@@ -183,7 +183,7 @@ def run_trial_cmd(args: argparse.Namespace) -> dict:
     fig, ax = plt.subplots(figsize=(8, 4.2))
     xy = np.asarray(record["trajectory_xy"])
     ax.plot(xy[:, 0], xy[:, 1], color="tab:blue", lw=1.2, label="beetle (filtered)")
-    path = runner.env(spec.t_update, spec.reverse).path
+    path = runner.env("continuous").task.paths[int(spec.reverse)]
     figures.draw_path(ax, path)
     for centre, color in ((path.origin_mm, "tab:green"), (path.destination_mm, "tab:red")):
         ax.add_patch(plt.Circle(centre, 40.0, color=color, alpha=0.3))

@@ -41,7 +41,9 @@ ELYTRA_TOLERANCE = 0.20
 
 def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("validate-reduced", parents=[common], help="the reduced backend against the physics")
-    p.add_argument("--beetles", type=int, default=19, help="sweep beetles (12 trials each)")
+    p.add_argument(
+        "--beetles", type=int, default=SweepConfig.beetles, help=f"sweep beetles ({SweepConfig.trials} trials each)"
+    )
     p.add_argument("--characterize-beetles", type=int, default=CharacterizationProtocol().beetles)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)

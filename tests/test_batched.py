@@ -1,11 +1,12 @@
-"""The batched reduced backend against the single reduced env it vectorises."""
+"""The batched shells run the same task code as the single envs: exact equality, not statistics."""
 
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
 
 from beetle_sim.controllers import PController
-from beetle_sim.envs.batched import BatchedReducedEnv, NearProjector
-from beetle_sim.envs.path import Path
+from beetle_sim.envs.batched import BatchedPhysicsEnv, BatchedReducedEnv
+from beetle_sim.envs.path import NearProjector, Path
 from beetle_sim.envs.session import ProtocolEnv
 
 
@@ -19,81 +20,87 @@ def test_the_tree_projection_equals_the_brute_force_one():
     np.testing.assert_allclose(near[1], exact[1], atol=1e-9)  # lateral offset
 
 
-def _scalar_episodes(n: int, seed: int) -> list[dict]:
-    env = ProtocolEnv(action_type="continuous")
-    out = []
-    obs, _ = env.reset(seed=seed)
-    for _ in range(n):
-        controller = PController(env.path, kp=0.5)
-        done, stimuli, total = False, 0, 0.0
-        while not done:
-            action = controller.act(obs)
-            obs, reward, terminated, truncated, info = env.step(action)
-            stimuli += info["stimulus"]["kind"] != "none"
-            total += reward
-            done = terminated or truncated
-        out.append({"success": info["success"], "time": info["navigation_time_s"], "stimuli": stimuli, "reward": total})
-        obs, _ = env.reset()
-    return out
+def _compare(batched, singles, steps: int, actions, atol: float = 0.0) -> dict:
+    """Step a K-env shell and K ProtocolEnvs with the same actions; every observation, reward,
+    reward term and info the two share must agree. Returns counts of what was compared."""
+    seen = {"steps": 0, "episodes": 0, "stimuli": 0}
+    bobs = batched.reset()
+    obs = np.stack([env.reset(seed=batched._seed - batched.num_envs + k)[0] for k, env in enumerate(singles)])
+    np.testing.assert_allclose(bobs, obs, atol=atol, rtol=0)
+    for step in range(steps):
+        acts = actions(step, obs)
+        bobs, brew, bdone, binfos = batched.step(acts)
+        for k, env in enumerate(singles):
+            o, r, te, tr, info = env.step(acts[k])
+            b = binfos[k]
+            assert bool(te or tr) == bool(bdone[k]), (step, k)
+            np.testing.assert_allclose(np.float32(r), brew[k], atol=atol * 10, rtol=0)
+            for name, value in info["reward_terms"].items():
+                np.testing.assert_allclose(value, b["reward_terms"][name], atol=atol * 10, rtol=0, err_msg=name)
+            for key in ("lost_frame_fraction", "beetle_id", "t_update", "unstable", "stimulus"):
+                assert info[key] == b[key], (step, k, key)
+            np.testing.assert_allclose(info["time_s"], b["time_s"], atol=1e-9)
+            np.testing.assert_allclose(info["true_pose"], b["true_pose"], atol=atol * 100, rtol=0)
+            seen["stimuli"] += info["stimulus"]["kind"] != "none"
+            if te or tr:
+                assert info["outcome"] == b["outcome"] and info["success"] == b["is_success"]
+                np.testing.assert_allclose(o, b["terminal_observation"], atol=atol, rtol=0)
+                o, _ = env.reset()
+                seen["episodes"] += 1
+            np.testing.assert_allclose(o, bobs[k], atol=atol, rtol=0)
+            obs[k] = o
+        seen["steps"] += 1
+    return seen
 
 
-def _batched_episodes(n: int, seed: int, envs: int = 32) -> list[dict]:
-    env = BatchedReducedEnv(num_envs=envs, action_type="continuous", seed=seed)
-    obs = env.reset()
-    controllers = [PController(env.paths[int(r)], kp=0.5) for r in env.reverse]
-    stimuli, totals, out = np.zeros(envs), np.zeros(envs), []
-    while len(out) < n:
-        actions = np.stack([c.act(o) for c, o in zip(controllers, obs, strict=True)])
-        stimuli += np.abs(actions[:, 0]) >= 0.1
-        stimuli += (np.abs(actions[:, 0]) < 0.1) & (actions[:, 1] > 0)
-        obs, rewards, dones, infos = env.step(actions)
-        totals += rewards
-        for e in np.flatnonzero(dones):
-            out.append(
-                {
-                    "success": infos[e]["is_success"],
-                    "time": infos[e]["navigation_time_s"],
-                    "stimuli": stimuli[e],
-                    "reward": totals[e],
-                }
-            )
-            stimuli[e], totals[e] = 0, 0.0
-            controllers[e] = PController(env.paths[int(env.reverse[e])], kp=0.5)
-    return out[:n]
+def _random_discrete(k: int, seed: int):
+    rng = np.random.default_rng(seed)
+    return lambda step, obs: rng.integers(0, 16, k)
 
 
-def test_batched_env_agrees_with_the_single_env_under_the_p_controller():
-    """Stated tolerance, on 120 protocol trials each: success rate within 10 points; mean
-    navigation time, stimuli and return within 10 % (sampling error alone is ~3-4 %)."""
-    scalar, batched = _scalar_episodes(120, seed=0), _batched_episodes(120, seed=0)
-    for key, tolerance in (("time", 0.10), ("stimuli", 0.10), ("reward", 0.10)):
-        a, b = np.mean([e[key] for e in scalar]), np.mean([e[key] for e in batched])
-        assert abs(b / a - 1) <= tolerance, (key, a, b)
-    a, b = np.mean([e["success"] for e in scalar]), np.mean([e["success"] for e in batched])
-    assert abs(a - b) <= 0.10, (a, b)
+def test_one_batched_reduced_env_is_the_protocol_env_step_for_step():
+    """K = 1 against ProtocolEnv(backend="reduced"), same seed, under the P-controller: equal
+    observations, rewards, reward terms and infos, across several episodes and resets."""
+    batched = BatchedReducedEnv(num_envs=1, action_type="continuous", seed=7)
+    single = ProtocolEnv(action_type="continuous", backend="reduced")
+    state = {"controller": None, "path": None}
+
+    def act(step, obs):
+        path = single.path
+        if state["path"] is not path or step == 0:
+            state["controller"], state["path"] = PController(path, kp=0.5), path
+        return state["controller"].act(obs[0])[None]
+
+    seen = _compare(batched, [single], 300, act)
+    assert seen["episodes"] >= 4 and seen["stimuli"] > 50, seen
 
 
-def test_batched_env_answers_an_antenna_stimulus_like_the_single_env():
-    """Heading change over the 1 s after a right-antenna 40 Hz stimulus (a left turn)."""
-    k = 128
-    env = BatchedReducedEnv(num_envs=k, t_updates=(1.0,), seed=1)
-    env.reset()
-    env.step(np.zeros(k, int))
-    before = env.pose[:, 2].copy()
-    env.step(np.full(k, 15))  # right antenna, 40 Hz
-    batched = np.degrees(env.pose[:, 2] - before)
+def test_a_reduced_batch_equals_its_envs_run_alone():
+    """Batch invariance: a K = 8 batch equals 8 single envs with the seeds seed + e."""
+    k = 8
+    seen = _compare(
+        BatchedReducedEnv(num_envs=k, seed=3),
+        [ProtocolEnv(backend="reduced") for _ in range(k)],
+        150,
+        _random_discrete(k, 0),
+    )
+    assert seen["episodes"] >= 8, seen
 
-    scalar_env = ProtocolEnv(t_updates=(1.0,))
-    scalar = []
-    scalar_env.reset(seed=1)
-    for _ in range(k):
-        _, _, _, _, info = scalar_env.step(0)
-        h0 = info["true_pose"][2]
-        _, _, _, _, info = scalar_env.step(15)
-        scalar.append(np.degrees(np.angle(np.exp(1j * (info["true_pose"][2] - h0)))))
-        scalar_env.reset()
-    a, b = np.mean(scalar), np.mean(batched)
-    assert a > 15 and abs(b - a) <= 0.15 * a, (a, b)
+
+def test_the_batched_physics_env_equals_the_physics_env():
+    """K = 3 MuJoCo bodies stepped together on all cores equal three physics envs alone."""
+    k = 3
+    seen = _compare(
+        BatchedPhysicsEnv(num_envs=k, seed=11, t_updates=(1.0, 2.0)),
+        [ProtocolEnv(backend="physics", t_updates=(1.0, 2.0)) for _ in range(k)],
+        12,
+        _random_discrete(k, 1),
+    )
+    assert seen["stimuli"] > 10, seen
+
+
+def test_protocol_env_passes_gymnasiums_checker():
+    check_env(ProtocolEnv(backend="reduced"), skip_render_check=True)
 
 
 def test_batched_env_checks_actions_and_returns_vec_env_shapes():
@@ -103,16 +110,38 @@ def test_batched_env_checks_actions_and_returns_vec_env_shapes():
     obs, rewards, dones, infos = env.step(np.array([0, 1, 2, 15]))
     assert rewards.shape == (4,) and dones.shape == (4,) and len(infos) == 4
     assert np.all(np.abs(obs) <= 10) and np.all(np.isfinite(rewards))
-    with pytest.raises(ValueError, match="discrete actions must be in \\[0, 15\\]"):
+    before = env.task.time_s.copy()
+    with pytest.raises(ValueError, match="discrete action must be in \\[0, 15\\]"):
         env.step(np.array([0, 1, 2, 16]))
+    np.testing.assert_array_equal(env.task.time_s, before)  # a refused batch changes nothing
     with pytest.raises(ValueError, match="discrete actions must be 4 integers"):
         env.step(np.zeros(3, int))
+    with pytest.raises(ValueError, match="discrete action must be an integer"):
+        env.step(np.array([0.5, 1, 2, 3]))
     cont = BatchedReducedEnv(num_envs=2, action_type="continuous", seed=0)
     cont.reset()
-    with pytest.raises(ValueError, match="continuous actions must be finite"):
+    with pytest.raises(ValueError, match="continuous action must be finite"):
         cont.step(np.array([[0.0, np.nan], [0.0, 0.0]]))
     with pytest.raises(ValueError, match="num_envs must be an integer"):
         BatchedReducedEnv(num_envs=0)
+
+
+def test_rewards_are_the_sum_of_their_terms_in_every_env():
+    envs = [ProtocolEnv(backend="reduced"), BatchedReducedEnv(num_envs=3, seed=2)]
+    rng = np.random.default_rng(4)
+    single = envs[0]
+    single.reset(seed=1)
+    for _ in range(80):
+        _, r, te, tr, info = single.step(int(rng.integers(16)))
+        assert r == pytest.approx(sum(info["reward_terms"].values()), abs=1e-12)
+        if te or tr:
+            single.reset()
+    batched = envs[1]
+    batched.reset()
+    for _ in range(80):
+        _, rewards, _, infos = batched.step(rng.integers(16, size=3))
+        for r, info in zip(rewards, infos, strict=True):
+            assert r == pytest.approx(sum(info["reward_terms"].values()), abs=1e-5)
 
 
 def test_batched_env_is_deterministic_per_seed():

@@ -46,7 +46,8 @@ def test_bench_reports_real_time_factors(capsys):
     result = _last_json(capsys.readouterr().out)
     assert result["bare_rtf"] > 0 and result["walk_rtf"] > 0 and result["env_rtf"] > 0
     assert result["env_steps_per_s"] > 0 and result["reduced_env_rtf"] > 0 and result["reduced_single_env_rtf"] > 0
-    assert result["walk_vs_bare"] == pytest.approx(result["walk_rtf"] / result["bare_rtf"])
+    assert 0 < result["walk_vs_bare"] < 1.2  # the CPG costs time on top of bare stepping
+    assert result["physics_batched_rtf"] > 0 and result["bare_batched_rtf"] > 0
 
 
 def test_build_assets_writes_the_exports(tmp_path, capsys):

@@ -36,8 +36,14 @@ def test_env_checkers_pass(action_type):
 @pytest.mark.parametrize("action_type", ["discrete", "continuous"])
 def test_ppo_runs_2000_steps(action_type):
     model = PPO("MlpPolicy", gym.make(ENV_ID, action_type=action_type), n_steps=500, batch_size=100, seed=0)
+    before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(2000)
-    assert model.num_timesteps >= 2000
+    # It learned from the env's own rollouts: the weights moved, the beetle moved in the
+    # observations it collected, and episodes ended (Monitor logged them).
+    assert any(not (a == b.detach()).all() for a, b in zip(before, model.policy.parameters(), strict=True))
+    xy = model.rollout_buffer.observations.reshape(-1, len(OBSERVATION))[:, :2]
+    assert np.ptp(xy, axis=0).min() > 0.01 and np.all(np.abs(xy) <= 10)
+    assert len(model.ep_info_buffer) >= 1
 
 
 @pytest.mark.parametrize(
@@ -46,8 +52,9 @@ def test_ppo_runs_2000_steps(action_type):
 def test_other_algorithms_train_unmodified(algo, action_type):
     kwargs = {"learning_starts": 16, "batch_size": 16} if algo in (DQN, SAC) else {"n_steps": 16}
     model = algo("MlpPolicy", gym.make(ENV_ID, action_type=action_type), seed=0, **kwargs)
+    before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(48)
-    assert model.num_timesteps >= 48
+    assert any(not (a == b.detach()).all() for a, b in zip(before, model.policy.parameters(), strict=True))
 
 
 def test_make_vec_works():

@@ -100,8 +100,24 @@ def test_response_rises_within_100_ms_and_decays_after_the_train(params):
     assert integral == pytest.approx(np.trapezoid(r[:601], t[:601]), rel=1e-3)
 
 
+class _One:
+    """One row of the batched ResponseModel, with the one-trial calls these tests make."""
+
+    def __init__(self, params, seed):
+        self.model = ResponseModel(params, SessionState(), 0.002)
+        self.model.set_traits(0, draw_traits(params, 0))
+        self.model.start_trial(0, np.random.default_rng(seed))
+
+    def advance(self, n):
+        yaw, speed = self.model.advance([0], [n])
+        return yaw[0], speed[0]
+
+    def deliver(self, stimulus):
+        return self.model.deliver([0], [stimulus])
+
+
 def _model(params, seed=0):
-    return ResponseModel(params, draw_traits(params, 0), SessionState(), np.random.default_rng(seed), 0.002)
+    return _One(params, seed)
 
 
 def test_commanded_turn_is_contralateral_and_graded(params):

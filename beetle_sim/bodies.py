@@ -1,0 +1,84 @@
+"""What a beetle's body is to the rest of the simulator: desired motion in, poses out.
+
+``Body`` is the protocol both backends follow, for K bodies at once (rows): the MuJoCo hexapod
+(``PhysicsBody``: the drive map turns desired motion into the CPG's drive, ``Walker`` steps the
+physics) and the reduced planar kinematics (``beetle_sim.reduced.ReducedBody``). A GPU backend
+(MJWarp stepping the same MJCF) would be a third ``Body``.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from beetle_sim.drive_map import DriveMap
+from beetle_sim.walker import Walker
+
+
+@dataclass(frozen=True)
+class BodyMotion:
+    """The poses of m bodies over a stretch, (m, n) at the body's step, and how it ended."""
+
+    x_mm: np.ndarray
+    y_mm: np.ndarray
+    heading_rad: np.ndarray
+    z_mm: np.ndarray
+    drive: np.ndarray
+    """(m, 2) the CPG's (forward, turn) drive at each body's last step."""
+    unstable: np.ndarray
+    """(m,) the physics blew up during the stretch (its poses are then meaningless)."""
+
+
+class Body(Protocol):
+    backend: str
+    dt: float
+    num_bodies: int
+
+    def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0, index: int = 0) -> None:
+        """Place body ``index`` at rest; a seed perturbs what the backend randomises."""
+
+    def move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
+        """Walk bodies ``rows`` ``steps[j]`` steps each under the desired motion (m, max steps);
+        samples past a body's steps repeat its last pose."""
+
+
+@functools.cache
+def _blas_controller():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+class PhysicsBody:
+    """K MuJoCo hexapods: drive map -> CPG -> ``mujoco.rollout`` (``Walker``)."""
+
+    backend = "physics"
+
+    def __init__(self, drive_map: DriveMap, walker: Walker | None = None, num_bodies: int = 1):
+        self.drive_map = drive_map
+        self.walker = walker or Walker(num_bodies=num_bodies)
+        self.num_bodies = self.walker.num_bodies
+        self.dt = self.walker.dt
+
+    def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0, index: int = 0) -> None:
+        self.walker.reset(seed=seed, xy_mm=xy_mm, heading_rad=heading_rad, index=index)
+
+    def move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
+        rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
+        # BLAS threads left spinning after the drive map's matrix products would take the cores
+        # the physics threads need (measured: 1.2x instead of 1.8x on 2 cores); one is enough here.
+        with _blas_controller().limit(limits=1, user_api="blas"):
+            forward, turn = self.drive_map(speed_mm_s, yaw_deg_s)
+            pose = self.walker.advance_many(rows, forward, turn, steps)
+        last = np.arange(len(rows)), steps - 1
+        return BodyMotion(
+            x_mm=pose.x_mm,
+            y_mm=pose.y_mm,
+            heading_rad=pose.heading_rad,
+            z_mm=pose.z_mm,
+            drive=np.c_[forward[last], turn[last]],
+            unstable=self.walker.unstable_bodies[rows].copy(),
+        )
