@@ -13,6 +13,7 @@ are reset options; what stays fixed for a task is its frozen ``TaskSpec``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -209,7 +210,9 @@ def decode_action(action_type: str, action) -> tuple[int, float]:
     return (ELYTRA, 0.0) if thrust > 0.0 else (NONE, 0.0)
 
 
+@functools.lru_cache(maxsize=4096)
 def stimulus_of(kind: int, frequency_hz: float) -> AntennaStimulus | ElytraStimulus | None:
+    """The stimulus of a decoded action (immutable, so made once per kind and frequency)."""
     if kind == NONE:
         return None
     if kind == ELYTRA:
@@ -493,6 +496,7 @@ class SinePathTask:
         truncated = outcome == 2
         self.done[rows] = terminated | truncated
 
+        lost = self.mocap.lost_frame_fraction(rows)
         infos = []
         for j, k in enumerate(rows):
             e = int(end[j])
@@ -506,13 +510,14 @@ class SinePathTask:
                 records[j],
                 {name: float(v[j]) for name, v in terms.items()},
                 bool(unstable[j]),
+                float(lost[j]),
             )
             if self.done[k]:
                 info.update(self.episode_summary(k, OUTCOMES[outcome[j]]))
             infos.append(info)
         return obs, reward, terminated, truncated, infos
 
-    def _info(self, k: int, true_pose, drive, stimulus, terms, unstable) -> dict:
+    def _info(self, k: int, true_pose, drive, stimulus, terms, unstable, lost=None) -> dict:
         if stimulus is None:
             stimulus = {"time_s": 0.0, "kind": "none", "side": "", "frequency_hz": 0.0, "response_deg_s": 0.0}
         return {
@@ -523,7 +528,7 @@ class SinePathTask:
             "drive": drive,
             "stimulus": stimulus,
             "reward_terms": terms,
-            "lost_frame_fraction": float(self.mocap.lost_frame_fraction([k])[0]),
+            "lost_frame_fraction": float(self.mocap.lost_frame_fraction([k])[0]) if lost is None else lost,
             "unstable": unstable,
             **({"session": self.beetles.session.to_dict(k)} if self.record else {}),
         }
