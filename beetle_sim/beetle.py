@@ -38,13 +38,16 @@ def check_backend(backend) -> str:
     return backend
 
 
-def make_body(backend: str, drive_map: DriveMap, num_bodies: int = 1, walker: Walker | None = None) -> Body:
+def make_body(
+    backend: str, drive_map: DriveMap, num_bodies: int = 1, walker: Walker | None = None, threads: int | None = None
+) -> Body:
+    """The body of K beetles; ``threads`` (physics only) steps them on that many cores (default: all)."""
     check_backend(backend)
     if backend == "reduced":
         from beetle_sim.reduced import ReducedBody
 
         return ReducedBody(drive_map, num_bodies=num_bodies)
-    return PhysicsBody(drive_map, walker=walker, num_bodies=num_bodies)
+    return PhysicsBody(drive_map, walker=walker or Walker(num_bodies=num_bodies, threads=threads))
 
 
 @dataclass(frozen=True)
@@ -70,11 +73,12 @@ class Beetles:
         params: ResponseParams | None = None,
         drive_map: DriveMap | None = None,
         body: Body | None = None,
+        threads: int | None = None,
     ):
         self.num = check_count("num", num, 1, 10_000_000)
         self.params = params or load_response_params()
         self.drive_map = drive_map or load_drive_map()
-        self.body = body or make_body(backend, self.drive_map, num)
+        self.body = body or make_body(backend, self.drive_map, num, threads=threads)
         if self.body.num_bodies != self.num:
             raise ValueError(f"the body holds {self.body.num_bodies} beetles, expected {self.num}")
         self.backend = self.body.backend
@@ -108,8 +112,14 @@ class Beetles:
 
     def advance(self, rows, steps) -> tuple[BodyMotion, np.ndarray, np.ndarray]:
         """Walk ``rows`` on for ``steps[j]`` body steps each; the poses and the desired yaw and speed."""
+        return self.start_advance(rows, steps)()
+
+    def start_advance(self, rows, steps):
+        """``advance`` begun (the bodies step on the body's threads); the call returned waits
+        for it. Meanwhile the other rows may be stepped, started or reset."""
         yaw, speed = self.cns.advance(rows, steps)
-        return self.body.move(rows, speed, yaw, steps), yaw, speed
+        finish = self.body.start_move(rows, speed, yaw, steps)
+        return lambda: (finish(), yaw, speed)
 
 
 class Beetle:

@@ -9,6 +9,7 @@ physics) and the reduced planar kinematics (``beetle_sim.reduced.ReducedBody``).
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -44,6 +45,9 @@ class Body(Protocol):
         """Walk bodies ``rows`` ``steps[j]`` steps each under the desired motion (m, max steps);
         samples past a body's steps repeat its last pose."""
 
+    def start_move(self, rows, speed_mm_s, yaw_deg_s, steps) -> Callable[[], BodyMotion]:
+        """``move`` begun; the call returned waits for it. Meanwhile other rows may be used."""
+
 
 @functools.cache
 def _blas_controller():
@@ -67,18 +71,26 @@ class PhysicsBody:
         self.walker.reset(seed=seed, xy_mm=xy_mm, heading_rad=heading_rad, index=index)
 
     def move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
+        return self.start_move(rows, speed_mm_s, yaw_deg_s, steps)()
+
+    def start_move(self, rows, speed_mm_s, yaw_deg_s, steps) -> Callable[[], BodyMotion]:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
         # BLAS threads left spinning after the drive map's matrix products would take the cores
         # the physics threads need (measured: 1.2x instead of 1.8x on 2 cores); one is enough here.
         with _blas_controller().limit(limits=1, user_api="blas"):
             forward, turn = self.drive_map(speed_mm_s, yaw_deg_s)
-            pose = self.walker.advance_many(rows, forward, turn, steps)
+        finish_walk = self.walker.start_many(rows, forward, turn, steps)
         last = np.arange(len(rows)), steps - 1
-        return BodyMotion(
-            x_mm=pose.x_mm,
-            y_mm=pose.y_mm,
-            heading_rad=pose.heading_rad,
-            z_mm=pose.z_mm,
-            drive=np.c_[forward[last], turn[last]],
-            unstable=self.walker.unstable_bodies[rows].copy(),
-        )
+
+        def finish() -> BodyMotion:
+            pose = finish_walk()
+            return BodyMotion(
+                x_mm=pose.x_mm,
+                y_mm=pose.y_mm,
+                heading_rad=pose.heading_rad,
+                z_mm=pose.z_mm,
+                drive=np.c_[forward[last], turn[last]],
+                unstable=self.walker.unstable_bodies[rows].copy(),
+            )
+
+        return finish

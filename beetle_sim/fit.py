@@ -59,19 +59,21 @@ class _Emulation:
 
     side: np.ndarray  # 0 left antenna, 1 right
     frequency: np.ndarray
+    duration: np.ndarray  # the train durations the protocol delivered, s
     bin: np.ndarray
     attenuation: np.ndarray
     z_beetle: np.ndarray
     z_stimulus: np.ndarray
     wander_deg: np.ndarray  # heading wander over the turn window, deg (already scaled)
     elytra_attenuation: np.ndarray
+    elytra_duration_s: float  # the protocol's elytra train, s
     z_realisation: np.ndarray  # standard normals for the body's scatter about its realisation curve
 
 
 def _emulate(params: ResponseParams, protocol: CharacterizationProtocol, beetles: int, seed: int) -> _Emulation:
     rng = np.random.default_rng([seed, 0xF17])
-    side, freq, att, zb, wander = [], [], [], [], []
-    elytra_att = []
+    side, freq, dur, att, zb, wander = [], [], [], [], [], []
+    elytra_att, elytra_dur = [], set()
     wander_sd = ou_integral_sd(protocol.turn_window_s, params.wander_tau_s)
     for b in range(beetles):
         traits = draw_traits(params, 100_000 + b, population_seed=seed)
@@ -84,22 +86,28 @@ def _emulate(params: ResponseParams, protocol: CharacterizationProtocol, beetles
                 k = 0 if stim.side.value == "left" else 1
                 side.append(k)
                 freq.append(stim.frequency_hz)
+                dur.append(stim.duration_s)
                 att.append(m)
                 zb.append(z_sides[k])
                 wander.append(traits.wander_yaw_sd_deg_s * wander_sd)
             elif isinstance(stim, ElytraStimulus):
                 elytra_att.append(m)
+                elytra_dur.add(stim.duration_s)
             clock += protocol.interval_s
     n = len(side)
+    if len(elytra_dur) > 1:
+        raise ValueError(f"the fit assumes one elytra train duration per protocol, got {sorted(elytra_dur)}")
     return _Emulation(
         side=np.array(side),
         frequency=np.array(freq),
+        duration=np.array(dur),
         bin=np.array([frequency_bin(f) for f in freq]),
         attenuation=np.array(att),
         z_beetle=np.array(zb),
         z_stimulus=rng.standard_normal(n),
         wander_deg=np.array(wander) * rng.standard_normal(n),
         elytra_attenuation=np.array(elytra_att),
+        elytra_duration_s=elytra_dur.pop() if elytra_dur else ElytraStimulus.duration_s,
         z_realisation=rng.standard_normal(n),
     )
 
@@ -112,9 +120,14 @@ def emulated_angles(
 ) -> np.ndarray:
     """Signed turning angles (deg) for the emulated stimuli: commanded, then passed through the
     body's realisation curve (``measure_realisation``; identity at the model level)."""
-    integral = train_response_integral(
-        protocol.turn_window_s, params.latency_s, params.rise_tau_s, 0.4, params.decay_tau_s
-    )
+    # Each stimulus's response integrated over the turn window, for the train it was delivered.
+    durations, which = np.unique(emu.duration, return_inverse=True)
+    integral = np.array(
+        [
+            train_response_integral(protocol.turn_window_s, params.latency_s, params.rise_tau_s, d, params.decay_tau_s)
+            for d in durations
+        ]
+    )[which]
     sd = np.array(params.gain_log_sd)[emu.side]
     a = params.inter_beetle_fraction
     gain = np.exp(math.sqrt(a) * sd * emu.z_beetle - 0.5 * a * sd**2) * np.exp(
@@ -206,7 +219,9 @@ def fit_response(
 
     # Elytra gain: the protocol's mean speed gain equals Fig. 1F's ~40 mm/s.
     t = np.linspace(0.0, protocol.speed_window_s, 2001)
-    shape = train_response(t, fitted.latency_s, fitted.elytra_rise_tau_s, 0.2, fitted.elytra_decay_tau_s).mean()
+    shape = train_response(
+        t, fitted.latency_s, fitted.elytra_rise_tau_s, emu.elytra_duration_s, fitted.elytra_decay_tau_s
+    ).mean()
     elytra_gain = ELYTRA_SPEED_GAIN_MM_S / (shape * float(emu.elytra_attenuation.mean()) * elytra_realisation)
     fitted = replace(fitted, elytra_gain_mm_s=float(elytra_gain))
 

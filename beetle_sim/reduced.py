@@ -110,6 +110,11 @@ class ReducedBody:
         t = self.table
         return (1 - a) * ((1 - b) * t[i, j] + b * t[i, j + 1]) + a * ((1 - b) * t[i + 1, j] + b * t[i + 1, j + 1])
 
+    def start_move(self, rows, speed_mm_s, yaw_deg_s, steps):
+        """``move`` done at once (numpy, no threads); the call returned gives its motion."""
+        motion = self.move(rows, speed_mm_s, yaw_deg_s, steps)
+        return lambda: motion
+
     def move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
         m, n = speed_mm_s.shape

@@ -632,17 +632,19 @@ class ResponseModel:
             np.arange(self._slots)[None, :] < self._ev_n[rows, None]
         )
         order = np.argsort(~live, axis=1, kind="stable")
+        r = np.arange(m)[:, None]
+        live, ev_time, ev_dur = live[r, order], ev_time[r, order], ev_dur[r, order]
+        ev_yaw, ev_speed = self._ev_yaw[rows][r, order], self._ev_speed[rows][r, order]
         for j in range(int(live.sum(axis=1).max(initial=0))):
-            col = order[:, j : j + 1]
-            on = np.take_along_axis(live, col, axis=1)
-            amp_yaw = np.where(on, np.take_along_axis(self._ev_yaw[rows], col, axis=1), 0.0)
-            amp_speed = np.where(on, np.take_along_axis(self._ev_speed[rows], col, axis=1), 0.0)
+            on = live[:, j : j + 1]
+            amp_yaw = np.where(on, ev_yaw[:, j : j + 1], 0.0)
+            amp_speed = np.where(on, ev_speed[:, j : j + 1], 0.0)
             elytra = amp_speed != 0.0
             shape = train_response(
-                times - np.take_along_axis(ev_time, col, axis=1),
+                times - ev_time[:, j : j + 1],
                 p.latency_s,
                 np.where(elytra, p.elytra_rise_tau_s, p.rise_tau_s),
-                np.take_along_axis(ev_dur, col, axis=1),
+                ev_dur[:, j : j + 1],
                 np.where(elytra, p.elytra_decay_tau_s, p.decay_tau_s),
             )
             induced += amp_yaw * shape

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import queue
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -86,9 +87,16 @@ class Walker:
         check_count("threads", threads, 1, 1024)
         self.threads = threads
         self._scratch = [mujoco.MjData(self.model) for _ in range(threads)]
+        self._reset_data = mujoco.MjData(self.model)
         self._pool = ThreadPoolExecutor(threads, thread_name_prefix="beetle-physics") if threads > 1 else None
+        self._free: queue.SimpleQueue = queue.SimpleQueue()  # the scratch datas not in use
+        for data in self._scratch:
+            self._free.put(data)
         self.on_states = None
         """Optional callback given body 0's physics states of each chunk (n, nstate), e.g. for video."""
+        self.on_roll = None
+        """Optional callback given (start state, warm-start, controls) of every chunk a body steps
+        (``beetle-sim bench`` replays them through a bare rollout: the same bodies' ceiling)."""
         for index in range(num_bodies):
             self.reset(index=index)
 
@@ -106,7 +114,7 @@ class Walker:
 
         ``xy_mm`` (default: the arena's spawn point) and ``heading_rad`` place the thorax.
         """
-        data = self._scratch[0]
+        data = self._reset_data  # never a scratch data: bodies may be stepping meanwhile
         mujoco.mj_resetDataKeyframe(self.model, data, self._stand)
         adr = self.model.joint("root").qposadr[0]
         if xy_mm is not None:
@@ -137,9 +145,28 @@ class Walker:
         control[:, self._ctrl_order] = targets
         return control
 
+    def _many_controls(self, indices: list[int], forward, turn, steps) -> list[np.ndarray]:
+        """``controls`` of several bodies; the foot paths and inverse kinematics of bodies with
+        the same step count computed together (elementwise, so each body's are its own)."""
+        waves = [
+            self.cpgs[k].advance(forward[j, : steps[j]], turn[j, : steps[j]], self.dt) for j, k in enumerate(indices)
+        ]
+        controls: list = [None] * len(indices)
+        for n in np.unique(steps):
+            group = np.flatnonzero(steps == n)
+            phases = np.stack([waves[j][0] for j in group])
+            strokes = np.stack([waves[j][1] for j in group])
+            control = np.empty((len(group), int(n), self.model.nu))
+            control[..., self._ctrl_order] = self.cpg.joint_targets(phases, strokes)
+            for i, j in enumerate(group):
+                controls[j] = control[i]
+        return controls
+
     def _roll(self, index: int, control: np.ndarray, data: mujoco.MjData) -> np.ndarray:
         """Step body ``index`` through ``control`` (n, nu) on ``data``; return its states (n, nstate)."""
         start = self.states[index]
+        if self.on_roll is not None:
+            self.on_roll(start.copy(), self.warmstart[index].copy(), control)
         states, _ = rollout.rollout(
             self.model, data, start[None], control[None], initial_warmstart=self.warmstart[index][None]
         )
@@ -155,7 +182,11 @@ class Walker:
 
     def step_controls(self, control: np.ndarray) -> np.ndarray:
         """Step body 0 through precomputed controls (n, nu); return the states (n, nstate)."""
-        states = self._roll(0, control, self._scratch[0])
+        data = self._free.get()
+        try:
+            states = self._roll(0, control, data)
+        finally:
+            self._free.put(data)
         self._sync_body0()
         self.data.ctrl[:] = control[-1]
         if self.on_states is not None:
@@ -174,34 +205,52 @@ class Walker:
 
         Returns (m, n_max) poses; a body's samples past its own steps repeat its last pose.
         """
+        return self.start_many(indices, forward, turn, steps)()
+
+    def start_many(self, indices, forward: np.ndarray, turn: np.ndarray, steps: np.ndarray):
+        """``advance_many`` begun on the thread pool; returns a call that waits for it and gives
+        the poses. Until then the caller may work on (or reset) any other body."""
         indices = [int(i) for i in np.atleast_1d(indices)]
         forward, turn = np.asarray(forward, dtype=float), np.asarray(turn, dtype=float)
         steps = np.asarray(steps, dtype=int)
         n_max = forward.shape[1]
         out = np.empty((len(indices), n_max, self.state_size))
 
-        def run(j: int, data: mujoco.MjData) -> None:
-            k, n = indices[j], int(steps[j])
-            states = self._roll(k, self.controls(forward[j, :n], turn[j, :n], k), data)
-            out[j, :n], out[j, n:] = states, states[-1]
+        def run(j: int, control: np.ndarray, data: mujoco.MjData) -> None:
+            states = self._roll(indices[j], control, data)
+            out[j, : len(control)], out[j, len(control) :] = states, states[-1]
 
-        if self._pool is None or len(indices) == 1:
+        controls = self._many_controls(indices, forward, turn, steps)
+        futures = []
+        if self._pool is None:
             for j in range(len(indices)):
-                run(j, self._scratch[0])
+                run(j, controls[j], self._scratch[0])
         else:
-            shares = [range(t, len(indices), self.threads) for t in range(self.threads)]
-            jobs = [
-                self._pool.submit(lambda js, d: [run(j, d) for j in js], js, d)
-                for js, d in zip(shares, self._scratch, strict=True)
-            ]
-            for job in jobs:
-                job.result()
-        if 0 in indices:
-            self._sync_body0()
-            if self.on_states is not None:
-                j = indices.index(0)
-                self.on_states(out[j, : int(steps[j])])
-        return self.pose_of(out)
+            # Every body's controls first (numpy, holding the GIL), then only the stepping on
+            # the pool (the rollout releases it): one job per body, longest first, each on
+            # whichever scratch data is free, so the threads stay busy when step counts differ.
+            free = self._free
+
+            def job(j: int) -> None:
+                data = free.get()
+                try:
+                    run(j, controls[j], data)
+                finally:
+                    free.put(data)
+
+            futures = [self._pool.submit(job, int(j)) for j in np.argsort(-steps, kind="stable")]
+
+        def finish() -> Pose:
+            for future in futures:
+                future.result()
+            if 0 in indices:
+                self._sync_body0()
+                if self.on_states is not None:
+                    j = indices.index(0)
+                    self.on_states(out[j, : int(steps[j])])
+            return self.pose_of(out)
+
+        return finish
 
     def pose_of(self, states: np.ndarray) -> Pose:
         pos = states[..., self._pos]

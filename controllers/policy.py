@@ -120,3 +120,10 @@ class PolicyController:
     def act(self, observation: np.ndarray):
         action, _ = self.model.predict(np.asarray(observation, dtype=np.float32), deterministic=self.deterministic)
         return int(action) if self.action_type == "discrete" else np.asarray(action, dtype=np.float32)
+
+    def act_many(self, observations: np.ndarray) -> list:
+        """Actions for a batch of observations (n, obs), in one forward pass."""
+        actions, _ = self.model.predict(np.asarray(observations, dtype=np.float32), deterministic=self.deterministic)
+        if self.action_type == "discrete":
+            return [int(a) for a in np.asarray(actions).reshape(-1)]
+        return list(np.asarray(actions, dtype=np.float32).reshape(len(observations), -1))

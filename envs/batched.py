@@ -91,9 +91,10 @@ class BatchedEnv(VecEnv):
     def reverse(self) -> np.ndarray:
         return self.task.reverse
 
-    def _next_trial(self, e: int) -> None:
-        trial_seed, options = self.schedules[e].next_trial(self._rngs[e])
-        self.task.reset(e, trial_seed, options)
+    def _next_trials(self, envs) -> None:
+        """Reset ``envs`` to their schedules' next trials, together."""
+        drawn = [self.schedules[e].next_trial(self._rngs[e]) for e in envs]
+        self.task.reset_many(envs, [seed for seed, _ in drawn], [options for _, options in drawn])
 
     def reset(self):
         seeds = [s if s is not None else self._seed + e for e, s in enumerate(self._seeds)]
@@ -102,7 +103,7 @@ class BatchedEnv(VecEnv):
         for e, seed in enumerate(seeds):
             self._rngs[e], _ = seeding.np_random(seed)
             self.schedules[e].trial = 0
-            self._next_trial(e)
+        self._next_trials(np.arange(self.num_envs))
         self._seed += self.num_envs  # a later reset() draws new sessions
         self._reset_seeds()
         return self.task.obs.copy()
@@ -122,16 +123,31 @@ class BatchedEnv(VecEnv):
         self._actions = self._decode_batch(actions)
 
     def step_wait(self):
-        rows = np.arange(self.num_envs)
-        obs, rewards, terminated, truncated, infos = self.task.step(rows, self._actions)
+        obs, rewards, terminated, truncated, infos = self._step_all(self._actions)
         done = terminated | truncated
-        for e in np.flatnonzero(done):
+        ended = np.flatnonzero(done)
+        for e in ended:
             info = infos[e]
             info["terminal_observation"] = obs[e].copy()
             info["is_success"] = bool(info["success"])
             info["TimeLimit.truncated"] = bool(truncated[e])
-            self._next_trial(e)
+        if len(ended):
+            self._next_trials(ended)
         return self.task.obs.copy(), rewards.astype(np.float32), done, infos
+
+    def _step_all(self, actions: list):
+        """``task.step`` over every env; on threaded physics in two halves, so one half's
+        observing and rewarding runs while the other half's bodies step."""
+        walker = getattr(self.task.beetles.body, "walker", None)
+        if walker is None or walker.threads == 1 or self.num_envs < 2:
+            return self.task.step(np.arange(self.num_envs), actions)
+        halves = (np.arange(0, self.num_envs, 2), np.arange(1, self.num_envs, 2))
+        pending = [self.task.start_step(rows, [actions[e] for e in rows]) for rows in halves]
+        parts = [self.task.finish_step(p) for p in pending]
+        order = np.argsort(np.concatenate(halves))
+        obs, rewards, terminated, truncated = (np.concatenate([part[i] for part in parts])[order] for i in range(4))
+        infos = parts[0][4] + parts[1][4]
+        return obs, rewards, terminated, truncated, [infos[j] for j in order]
 
     def close(self) -> None:
         walker = getattr(self.task.beetles.body, "walker", None)

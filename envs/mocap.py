@@ -97,13 +97,8 @@ class MotionCapture:
             draws[j, :count] = rng.random(count)
             noise[j, :count] = rng.standard_normal((count, 3)) * sd
         valid = np.arange(n)[None, :] < frames[:, None]
-        lost = np.zeros((m, n), dtype=bool)
-        state, p_lose = self._lost[rows].copy(), self._p_lose[rows]
-        for i in range(n):  # the two-state Markov chain of marker loss
-            new = np.where(state, draws[:, i] >= self._p_recover, draws[:, i] < p_lose)
-            state = np.where(valid[:, i], new, state)
-            lost[:, i] = new & valid[:, i]
-        self._lost[rows] = state
+        lost = marker_loss_chain(self._lost[rows], draws < self._p_lose[rows, None], draws >= self._p_recover, valid)
+        self._lost[rows] = lost[np.arange(m), frames - 1]
         self.frames[rows] += frames
         self.lost_frames[rows] += lost.sum(axis=1)
 
@@ -127,11 +122,33 @@ class MotionCapture:
         filtered = np.stack([means[..., 0], means[..., 1], np.arctan2(means[..., 2], means[..., 3])], axis=-1)
         # Hold the last filtered pose through windows without any tracked frame.
         hold = np.maximum.accumulate(np.where(have, np.arange(n)[None, :], -1), axis=1)
-        picked = np.take_along_axis(filtered, np.maximum(hold, 0)[..., None], axis=1)
+        r = np.arange(m)[:, None]
+        picked = filtered[r, np.maximum(hold, 0)]
         out = np.where((hold >= 0)[..., None], picked, self.filtered[rows][:, None, :])
         self.filtered[rows] = out[np.arange(m), frames - 1]
         if w > 1:
             take = frames[:, None] + np.arange(w - 1)[None, :]
-            self._history[rows] = np.take_along_axis(all_values, take[..., None], axis=1)
-            self._history_valid[rows] = np.take_along_axis(all_valid, take, axis=1)
+            self._history[rows] = all_values[r, take]
+            self._history_valid[rows] = all_valid[r, take]
         return out
+
+
+def marker_loss_chain(start: np.ndarray, lose: np.ndarray, stay: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """The two-state Markov chain of marker loss over frames (m, n), without a loop over them.
+
+    Frame i is lost if the one before was tracked and ``lose[i]``, or was lost and ``stay[i]``;
+    ``start`` is each row's state before frame 0, and invalid frames hold the state. A frame
+    where ``lose == stay`` sets the state whatever it was; one with ``lose`` and not ``stay``
+    flips it; the rest hold it. So a frame's state is the last setting frame's value (or
+    ``start``) flipped once per flip since: a cumulative sum, exactly the loop's result.
+    """
+    lose, stay = lose & valid, stay | ~valid  # invalid frames hold
+    m, n = lose.shape
+    sets = lose == stay
+    flips = np.cumsum(lose & ~stay, axis=1)
+    last = np.maximum.accumulate(np.where(sets, np.arange(n)[None, :], -1), axis=1)
+    rows = np.arange(m)[:, None]
+    at = np.maximum(last, 0)
+    base = np.where(last >= 0, lose[rows, at], start[:, None])
+    since = flips - np.where(last >= 0, flips[rows, at], 0)
+    return (base ^ (since % 2 == 1)) & valid

@@ -8,6 +8,7 @@ and its origin and destination. The paper's path is one wavelength of y = 170 si
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -16,6 +17,8 @@ from beetle_sim.body import Arena
 
 SINE_AMPLITUDE_MM = 170.0
 SINE_WAVELENGTH_MM = 850.0
+PROJECTION_ROUNDS = (16, 48)
+"""Candidate segments per point in ``Path.project``'s rounds before it measures all of them."""
 SINE_STEP_MM = 5.0
 """Spacing of the sine's polyline vertices; the chord error is below 0.04 mm (curvature <= 0.0093/mm)."""
 
@@ -86,27 +89,62 @@ class Path:
         return self.points[-1]
 
     def project(self, xy_mm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Project points (..., 2) onto the path.
+        """Project points (..., 2) onto the path, exactly.
 
         Returns arc length (mm) of the nearest point, signed lateral offset (mm; + = left of the
-        path's direction) and the path's tangent heading there (rad).
+        path's direction) and the path's tangent heading there (rad). Only the segments whose
+        midpoints are among a point's nearest (a k-d tree) are measured, in rounds of
+        ``PROJECTION_ROUNDS`` candidates; a point whose nearest segment might lie outside them
+        (the bound: no segment is nearer than its midpoint's distance less half its length)
+        goes to the next round, and after the last is measured against every segment. On ties
+        the lower segment wins, so the answer is the brute-force one whatever the pruning.
         """
         p = np.asarray(xy_mm, dtype=float)
         flat = p.reshape(-1, 2)
-        rel = flat[:, None, :] - self._start[None, :, :]
-        t = np.clip(np.einsum("nkd,kd->nk", rel, self._seg) / self._seg_len**2, 0.0, 1.0)
-        nearest = self._start[None] + t[..., None] * self._seg[None]
-        dist2 = np.sum((flat[:, None, :] - nearest) ** 2, axis=-1)
-        k = np.argmin(dist2, axis=1)
-        rows = np.arange(len(flat))
-        seg = self._seg[k]
-        offset = flat - nearest[rows, k]
+        n = len(flat)
+        best_seg, best_t, best_d2 = np.zeros(n, dtype=int), np.zeros(n), np.zeros(n)
+        todo = np.arange(n)
+        for candidates in PROJECTION_ROUNDS:
+            if len(todo) == 0 or candidates >= len(self._seg):
+                break
+            reach, near = self._tree.query(flat[todo], k=candidates)
+            k, t, d2 = self._nearest(flat[todo], np.sort(near, axis=1))
+            certain = reach[:, -1] - self._half_len > np.sqrt(d2)
+            done = todo[certain]
+            best_seg[done], best_t[done], best_d2[done] = k[certain], t[certain], d2[certain]
+            todo = todo[~certain]
+        if len(todo):
+            everything = np.broadcast_to(np.arange(len(self._seg)), (len(todo), len(self._seg)))
+            best_seg[todo], best_t[todo], best_d2[todo] = self._nearest(flat[todo], everything)
+        seg = self._seg[best_seg]
+        offset = flat - (self._start[best_seg] + best_t[:, None] * seg)
         cross = seg[:, 0] * offset[:, 1] - seg[:, 1] * offset[:, 0]
-        lateral = np.sign(cross) * np.sqrt(dist2[rows, k])
-        arc = self._cum[k] + t[rows, k] * self._seg_len[k]
+        lateral = np.sign(cross) * np.sqrt(best_d2)
+        arc = self._cum[best_seg] + best_t * self._seg_len[best_seg]
         heading = np.arctan2(seg[:, 1], seg[:, 0])
         shape = p.shape[:-1]
         return arc.reshape(shape), lateral.reshape(shape), heading.reshape(shape)
+
+    def _nearest(self, points: np.ndarray, segs: np.ndarray):
+        """The nearest of candidate segments (n, c; ascending) of each point: (segment, t, d²)."""
+        start, seg = self._start[segs], self._seg[segs]
+        rel_x, rel_y = points[:, None, 0] - start[..., 0], points[:, None, 1] - start[..., 1]
+        t = np.clip((rel_x * seg[..., 0] + rel_y * seg[..., 1]) / self._seg_len[segs] ** 2, 0.0, 1.0)
+        dx, dy = rel_x - t * seg[..., 0], rel_y - t * seg[..., 1]
+        d2 = dx * dx + dy * dy
+        best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
+        rows = np.arange(len(points))
+        return segs[rows, best], t[rows, best], d2[rows, best]
+
+    @functools.cached_property
+    def _tree(self):
+        from scipy.spatial import cKDTree
+
+        return cKDTree(self._start + 0.5 * self._seg)
+
+    @functools.cached_property
+    def _half_len(self) -> float:
+        return 0.5 * float(self._seg_len.max()) * (1 + 1e-9)
 
     def point_at(self, arc_mm) -> np.ndarray:
         """Point(s) (..., 2) at arc length(s), clipped to [0, length]."""
@@ -128,48 +166,12 @@ class Path:
         travel along the path is not double counted (Whitmire et al. 2013; Fig. 2C).
         """
         arc, lateral, _ = self.project(trajectory_mm)
+        return self.area_of(arc, lateral)
+
+    @staticmethod
+    def area_of(arc_mm: np.ndarray, lateral_mm: np.ndarray) -> float:
+        """``area_between`` from a trajectory's projection (arc length and lateral offset)."""
+        arc, lateral = np.asarray(arc_mm), np.asarray(lateral_mm)
         order = np.argsort(arc, kind="stable")
         s, d = arc[order], np.abs(lateral[order])
         return float(np.sum(0.5 * (d[1:] + d[:-1]) * np.diff(s)))
-
-
-class NearProjector:
-    """``Path.project`` for many points at once, through a k-d tree of points along the path:
-    only the segments holding the ``candidates`` nearest of them are measured exactly. Equal to
-    the brute-force projection wherever the nearest segment holds one of them (points near the
-    path, where a beetle is; ``tests/test_batched.py``)."""
-
-    def __init__(self, path: Path, spacing_mm: float = 2.0, candidates: int = 6):
-        from scipy.spatial import cKDTree
-
-        self.path = path
-        pts, seg_of = [], []
-        for k, (start, seg, length) in enumerate(zip(path._start, path._seg, path._seg_len, strict=True)):
-            m = max(1, math.ceil(length / spacing_mm))
-            pts.append(start + np.linspace(0.0, 1.0, m, endpoint=False)[:, None] * seg)
-            seg_of.append(np.full(m, k))
-        pts.append(path.points[-1:])
-        seg_of.append([len(path._seg) - 1])
-        self.tree = cKDTree(np.concatenate(pts))
-        self.seg_of = np.concatenate(seg_of)
-        self.candidates = candidates
-
-    def project(self, xy_mm):
-        p = np.asarray(xy_mm, dtype=float)
-        flat = p.reshape(-1, 2)
-        _, near = self.tree.query(flat, k=self.candidates)
-        segs = self.seg_of[near]  # (n, c) candidate segments
-        start, seg, length = self.path._start[segs], self.path._seg[segs], self.path._seg_len[segs]
-        rel = flat[:, None, :] - start
-        t = np.clip(np.einsum("ncd,ncd->nc", rel, seg) / length**2, 0.0, 1.0)
-        offset = rel - t[..., None] * seg
-        dist2 = np.einsum("ncd,ncd->nc", offset, offset)
-        best = np.argmin(dist2, axis=1)
-        rows = np.arange(len(flat))
-        k, tk, off, sk = segs[rows, best], t[rows, best], offset[rows, best], seg[rows, best]
-        cross = sk[:, 0] * off[:, 1] - sk[:, 1] * off[:, 0]
-        lateral = np.sign(cross) * np.sqrt(dist2[rows, best])
-        arc = self.path._cum[k] + tk * self.path._seg_len[k]
-        heading = np.arctan2(sk[:, 1], sk[:, 0])
-        shape = p.shape[:-1]
-        return arc.reshape(shape), lateral.reshape(shape), heading.reshape(shape)

@@ -167,7 +167,8 @@ class SinePathEnv(gym.Env):
 
 
 def make_task(
-    num: int, backend: str, population_seed: int = 0, params=None, record: bool = True, **spec
+    num: int, backend: str, population_seed: int = 0, params=None, record: bool = True, threads=None, **spec
 ) -> SinePathTask:
-    """K trials of the task on K beetles of one population."""
-    return SinePathTask(TaskSpec(**spec), num, beetles=Beetles(num, backend, population_seed, params), record=record)
+    """K trials of the task on K beetles of one population (``threads``: physics cores, default all)."""
+    beetles = Beetles(num, backend, population_seed, params, threads=threads)
+    return SinePathTask(TaskSpec(**spec), num, beetles=beetles, record=record)

@@ -24,7 +24,7 @@ from gymnasium.utils import seeding
 from beetle_sim.beetle import Beetles, check_backend
 from beetle_sim.body import Arena
 from beetle_sim.envs.mocap import MocapParams, MotionCapture
-from beetle_sim.envs.path import NearProjector, Path
+from beetle_sim.envs.path import Path
 from beetle_sim.response import MAX_REST_S, ResponseParams
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ, AntennaStimulus, ElytraStimulus
 from beetle_sim.validation import check_count, check_range
@@ -271,7 +271,6 @@ class SinePathTask:
         self.record = record
         self.arena = Arena()
         self.paths = spec.paths(self.arena)
-        self._projectors = tuple(NearProjector(path) for path in self.paths)
         mp = spec.mocap
         self.mocap = MotionCapture(mp, self.num)
         self.sample_every = max(1, round(1.0 / (mp.rate_hz * self.beetles.dt)))
@@ -299,51 +298,60 @@ class SinePathTask:
     # ------------------------------------------------------------------ reset
     def reset(self, k: int, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         """Start a new trial on row ``k`` (``seed`` reseeds the row's generator)."""
-        options = check_reset_options(options)
-        if seed is not None or self.np_random[k] is None:
-            self.np_random[k], _ = seeding.np_random(seed)
-        rng = self.np_random[k]
+        obs, infos = self.reset_many([k], [seed], [options])
+        return obs[0], infos[0]
+
+    def reset_many(self, rows, seeds, options) -> tuple[np.ndarray, list[dict]]:
+        """``reset`` of several rows at once (one seed and options dict each)."""
+        rows = np.asarray(rows, dtype=int)
         spec, beetles = self.spec, self.beetles
-        beetle_id = options["beetle_id"] if "beetle_id" in options else int(rng.integers(spec.population_size))
-        # A fresh session unless asked to carry this beetle's attenuation on: reset(seed) alone
-        # must not depend on what ran before.
-        new_session = bool(options.get("new_session", True))
-        if new_session or beetle_id != int(beetles.cns.beetle_id[k]):
-            beetles.select(k, int(beetle_id), new_session=True)
-        if "session" in options:
-            beetles.session.load(k, options["session"])
-        self.t_update[k] = float(options.get("t_update", spec.t_update))
-        self.reverse[k] = bool(options.get("reverse", False))
-        path = self.path(k)
-        start = path.origin_mm
-        heading = float(path.heading_at(0.0)) + math.radians(spec.start_heading_sd_deg) * float(
-            np.clip(rng.standard_normal(), -2.0, 2.0)
-        )
-        beetles.start_trial(
-            k, seed=int(rng.integers(2**31)), xy_mm=start, heading_rad=heading, rest_s=float(options.get("rest_s", 0.0))
-        )
-        self.mocap.start(k, np.random.default_rng(int(rng.integers(2**31))))
-        self.time_s[k], self.last_kind[k], self.last_frequency[k] = 0.0, NONE, 0.0
-        self.last_stimulus_s[k], self.run_side[k], self.run_count[k], self.arc_mm[k] = -np.inf, -1, 0, 0.0
-        self.done[k] = False
-        rows = np.array([k])
-        true = np.array([[[start[0], start[1], heading]]])
-        first = self.mocap.observe(rows, true, np.array([1]))
-        self.stimuli[k] = []
-        self.filtered[k] = [np.c_[[0.0], first[0]]] if self.record else []
-        self.true[k] = [np.array([[0.0, start[0], start[1], heading]])] if self.record else []
-        self.obs[k] = self._observe(rows, first[:, 0], np.zeros(1), np.zeros(1))[0]
-        info = self._info(k, (start[0], start[1], heading), (0.0, 0.0), None, dict.fromkeys(REWARD_TERMS, 0.0), False)
-        return self.obs[k].copy(), info
+        poses = np.empty((len(rows), 3))
+        for j, (k, seed, opts) in enumerate(zip(rows, seeds, options, strict=True)):
+            opts = check_reset_options(opts)
+            if seed is not None or self.np_random[k] is None:
+                self.np_random[k], _ = seeding.np_random(seed)
+            rng = self.np_random[k]
+            beetle_id = opts["beetle_id"] if "beetle_id" in opts else int(rng.integers(spec.population_size))
+            # A fresh session unless asked to carry this beetle's attenuation on: reset(seed)
+            # alone must not depend on what ran before.
+            new_session = bool(opts.get("new_session", True))
+            if new_session or beetle_id != int(beetles.cns.beetle_id[k]):
+                beetles.select(k, int(beetle_id), new_session=True)
+            if "session" in opts:
+                beetles.session.load(k, opts["session"])
+            self.t_update[k] = float(opts.get("t_update", spec.t_update))
+            self.reverse[k] = bool(opts.get("reverse", False))
+            path = self.path(k)
+            start = path.origin_mm
+            heading = float(path.heading_at(0.0)) + math.radians(spec.start_heading_sd_deg) * float(
+                np.clip(rng.standard_normal(), -2.0, 2.0)
+            )
+            rest_s = float(opts.get("rest_s", 0.0))
+            beetles.start_trial(k, seed=int(rng.integers(2**31)), xy_mm=start, heading_rad=heading, rest_s=rest_s)
+            self.mocap.start(k, np.random.default_rng(int(rng.integers(2**31))))
+            poses[j] = start[0], start[1], heading
+        self.time_s[rows], self.last_kind[rows], self.last_frequency[rows] = 0.0, NONE, 0.0
+        self.last_stimulus_s[rows], self.run_side[rows], self.run_count[rows], self.arc_mm[rows] = -np.inf, -1, 0, 0.0
+        self.done[rows] = False
+        first = self.mocap.observe(rows, poses[:, None, :], np.ones(len(rows), dtype=int))
+        self.obs[rows] = self._observe(rows, first[:, 0], np.zeros(len(rows)), np.zeros(len(rows)))
+        infos = []
+        for j, k in enumerate(rows):
+            self.stimuli[k] = []
+            self.filtered[k] = [np.c_[[0.0], first[j]]] if self.record else []
+            self.true[k] = [np.c_[[0.0], poses[j : j + 1]]] if self.record else []
+            pose = tuple(float(v) for v in poses[j])
+            infos.append(self._info(k, pose, (0.0, 0.0), None, dict.fromkeys(REWARD_TERMS, 0.0), False))
+        return self.obs[rows].copy(), infos
 
     # ------------------------------------------------------------ observation
     def _project(self, rows: np.ndarray, xy: np.ndarray):
         """Project (m, ..., 2) points of rows onto each row's own path."""
         arc, lateral, tangent = (np.empty(xy.shape[:-1]) for _ in range(3))
-        for r, projector in enumerate(self._projectors):
+        for r, path in enumerate(self.paths):
             sel = self.reverse[rows] == bool(r)
             if sel.any():
-                arc[sel], lateral[sel], tangent[sel] = projector.project(xy[sel])
+                arc[sel], lateral[sel], tangent[sel] = path.project(xy[sel])
         return arc, lateral, tangent
 
     def _observe(self, rows: np.ndarray, pose: np.ndarray, speed: np.ndarray, turn_rate: np.ndarray) -> np.ndarray:
@@ -388,6 +396,12 @@ class SinePathTask:
     def step(self, rows, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[dict]]:
         """One decision on each of ``rows`` (one action each): observations, rewards,
         terminated, truncated and infos, one per row."""
+        return self.finish_step(self.start_step(rows, actions))
+
+    def start_step(self, rows, actions) -> _Pending:
+        """The first half of ``step``: the stimuli delivered and the bodies set walking. Until
+        ``finish_step`` of what it returns, other rows may be stepped, finished or reset (the
+        physics bodies of these rows step meanwhile on the body's threads)."""
         rows = np.asarray(rows, dtype=int)
         if len(actions) != len(rows):
             raise ValueError(f"expected {len(rows)} actions, one per env, got {len(actions)}")
@@ -424,16 +438,23 @@ class SinePathTask:
         self.run_side[rows] = np.where(stimulated, side, self.run_side[rows])
 
         steps = self.beetles.steps_for(self.t_update[rows])
-        motion, _, _ = self.beetles.advance(rows, steps)
+        self.done[rows] = True  # in flight: not to be stepped again before finish_step
+        return _Pending(rows, stimulated, records, steps, self.beetles.start_advance(rows, steps))
+
+    def finish_step(self, pending: _Pending):
+        """The second half of ``step``: wait for the bodies, then observe, end and reward."""
+        rows, stimulated, records, steps = pending.rows, pending.stimulated, pending.records, pending.steps
+        motion, _, _ = pending.finish()
         every = self.sample_every
         frames = steps // every
         n = int(frames.max())
         m = len(rows)
         cols = np.arange(n)[None, :]
         valid = cols < frames[:, None]
-        pick = np.minimum(every * (cols + 1) - 1, steps[:, None] - 1)
+        # Every ``every``-th body step is a capture frame; past a row's own steps the body's
+        # samples repeat its last pose, so a plain strided slice is each row's frames.
         true = np.stack(
-            [np.take_along_axis(v, pick, axis=1) for v in (motion.x_mm, motion.y_mm, motion.heading_rad)], axis=-1
+            [v[:, every - 1 :: every][:, :n] for v in (motion.x_mm, motion.y_mm, motion.heading_rad)], axis=-1
         )
         times = self.time_s[rows, None] + (cols + 1) / self.rate
         finite = np.all(np.isfinite(true) | ~valid[..., None], axis=(1, 2))
@@ -543,6 +564,17 @@ class SinePathTask:
                 true_trajectory=np.concatenate(self.true[k]),
             )
         return summary
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A step between ``start_step`` and ``finish_step``."""
+
+    rows: np.ndarray
+    stimulated: np.ndarray
+    records: list
+    steps: np.ndarray
+    finish: object
 
 
 def reward_terms(

@@ -11,9 +11,10 @@ seconds of all of them per wall second); ``reduced_single`` is one ``SinePathEnv
 
 Then the process is let onto every core for the batched physics: ``physics_batched`` is
 ``BatchedPhysicsEnv`` stepping ``PHYSICS_BATCH`` protocol sessions (K MuJoCo bodies on all cores)
-under the same random actions, beside ``bare_batched``, a bare multi-threaded ``mujoco.rollout``
-of the same K bodies through precomputed controls (its ceiling); the ratios are to the single
-physics env above (``physics_batched_vs_env``) and to that ceiling.
+under the same random actions, beside two bare multi-threaded ``mujoco.rollout`` ceilings:
+``bare_replay``, the very chunks the env stepped (the same K bodies, start states, warm-starts
+and controls) replayed, and ``bare_batched``, K bodies under the constant bench drive; the ratios
+are to the single physics env above (``physics_batched_vs_env``) and to those ceilings.
 """
 
 from __future__ import annotations
@@ -113,8 +114,33 @@ def _time_bare_batched(walker: Walker, starts: np.ndarray, controls: np.ndarray,
         return time.perf_counter() - t0
 
 
+def _time_replay(model, chunks: list, threads: int) -> float:
+    """A bare multi-threaded rollout of recorded chunks (start, warm-start, controls), the
+    chunks of one env step together in one call; returns wall time."""
+    datas = [mujoco.MjData(model) for _ in range(threads)]
+    steps: list[list] = []
+    for chunk in chunks:  # consecutive chunks of equal length: one env step's bodies
+        if steps and len(steps[-1]) < PHYSICS_BATCH and len(steps[-1][0][2]) == len(chunk[2]):
+            steps[-1].append(chunk)
+        else:
+            steps.append([chunk])
+    with rollout.Rollout(nthread=threads) as pool:
+        t0 = time.perf_counter()
+        for group in steps:
+            pool.rollout(
+                model,
+                datas,
+                np.stack([c[0] for c in group]),
+                np.stack([c[2] for c in group]),
+                initial_warmstart=np.stack([c[1] for c in group]),
+            )
+        return time.perf_counter() - t0
+
+
 def run_batched_physics(seconds: float, repeats: int) -> dict:
-    """The batched physics env on every allowed core, beside the bare multi-threaded rollout."""
+    """The batched physics env on every allowed core, beside bare multi-threaded rollouts: of the
+    very chunks the env stepped (``bare_replay``: the same K bodies under the same controls, the
+    env's own ceiling) and of K bodies under the constant bench drive (``bare_batched``)."""
     from beetle_sim.envs.batched import BatchedPhysicsEnv
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
@@ -127,18 +153,28 @@ def run_batched_physics(seconds: float, repeats: int) -> dict:
         starts.append(walker.states[k].copy())
         controls.append(walker.controls(np.full(n, BENCH_DRIVE.forward), np.full(n, BENCH_DRIVE.turn), k))
     starts, controls = np.stack(starts), np.stack(controls)
+    env_walker = env.task.beetles.body.walker
     _time_batched(env, 2.0 * PHYSICS_BATCH)
-    batched, bare = [], []
+    batched, bare, replay = [], [], []
+    chunks: list = []
     for _ in range(repeats):
+        chunks.clear()
+        env_walker.on_roll = lambda *chunk: chunks.append(chunk)
         wall, simulated = _time_batched(env, seconds * PHYSICS_BATCH)
+        env_walker.on_roll = None
         batched.append(simulated / wall)
+        replayed = sum(len(c[2]) for c in chunks) * walker.dt
+        replay.append(replayed / _time_replay(walker.model, chunks, cores))
         bare.append(seconds * PHYSICS_BATCH / _time_bare_batched(walker, starts, controls, cores))
     env.close()
     walker.close()
+    rtf, replay_rtf, bare_rtf = (statistics.median(v) for v in (batched, replay, bare))
     return {
-        "physics_batched_rtf": statistics.median(batched),
-        "bare_batched_rtf": statistics.median(bare),
-        "physics_batched_vs_bare": statistics.median(batched) / statistics.median(bare),
+        "physics_batched_rtf": rtf,
+        "bare_replay_rtf": replay_rtf,
+        "physics_batched_vs_replay": rtf / replay_rtf,
+        "bare_batched_rtf": bare_rtf,
+        "physics_batched_vs_bare": rtf / bare_rtf,
         "physics_batch_envs": PHYSICS_BATCH,
         "physics_batch_cores": cores,
     }
@@ -227,8 +263,9 @@ def run(args: argparse.Namespace) -> dict:
         f"{f'physics{PHYSICS_BATCH}':<8}{result['physics_batched_rtf']:>16.1f}{'':>12}  (batched physics, "
         f"{PHYSICS_BATCH} bodies on {result['physics_batch_cores']} cores: "
         f"{result['physics_batched_vs_env']:.2f}x the physics env, "
-        f"{100 * result['physics_batched_vs_bare']:.0f} % of the bare multi-threaded rollout, "
-        f"{result['bare_batched_rtf']:.1f})"
+        f"{100 * result['physics_batched_vs_replay']:.0f} % of a bare multi-threaded rollout of the same "
+        f"chunks, {result['bare_replay_rtf']:.1f}; {100 * result['physics_batched_vs_bare']:.0f} % of one "
+        f"under the constant bench drive, {result['bare_batched_rtf']:.1f})"
     )
     print(
         f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping; the sine-path env adds "

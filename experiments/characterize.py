@@ -27,6 +27,7 @@ from beetle_sim.characterization import (
     CharacterizationResult,
     run_characterization,
 )
+from beetle_sim.experiments.options import add_backend, add_workers
 from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.reference import load_table_s1
 
@@ -39,8 +40,8 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--elytra-stimuli", type=int, default=defaults.elytra_stimuli, help="elytra stimuli per beetle")
     p.add_argument("--seed", type=int, default=0, help="schedules and free behaviour")
     p.add_argument("--population", type=int, default=0, help="population seed: which beetles")
-    p.add_argument("--workers", type=int, default=2, help="processes (beetles run in parallel)")
-    p.add_argument("--backend", default="physics", help="physics (default) or reduced (planar kinematics)")
+    add_workers(p, "processes (beetles run in parallel)")
+    add_backend(p)
     p.add_argument("--out", type=Path, default=Path("out/characterize"), help="output folder")
     p.set_defaults(run=run)
 
@@ -133,8 +134,6 @@ def run(args: argparse.Namespace) -> dict:
         antenna_stimuli=args.stimuli,
         elytra_stimuli=args.elytra_stimuli,
     )
-    if not 1 <= args.workers <= 64:
-        raise ValueError(f"--workers must be in [1, 64], got {args.workers}")
     started = time.perf_counter()
     beetle = make_beetle(args.backend, args.population)
     with tqdm(total=protocol.beetles, desc="characterize", unit="beetle", disable=None) as bar:

@@ -14,17 +14,37 @@ from collections.abc import Callable, Sequence
 from beetle_sim.experiments import (
     assets_cmd,
     bench,
+    calibrate_cmd,
     characterize,
+    compare_cmd,
     evaluate,
     fit_cmd,
+    profile_cmd,
     render_cmd,
+    run_cmd,
     sweep_cmd,
     train,
     validate,
     walk,
 )
 
-COMMANDS = (sweep_cmd, train, evaluate, validate, walk, characterize, fit_cmd, render_cmd, bench, assets_cmd)
+COMMANDS = (
+    sweep_cmd,
+    run_cmd,
+    train,
+    evaluate,
+    compare_cmd,
+    validate,
+    walk,
+    characterize,
+    fit_cmd,
+    profile_cmd,
+    calibrate_cmd,
+    render_cmd,
+    bench,
+    assets_cmd,
+)
+"""One module per verb, in the order ``beetle-sim --help`` lists them."""
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -122,7 +122,7 @@ def trial_metrics(info: dict, path) -> dict:
     """The per-trial measures of 2.5 and 3.3, from the filtered (motion-capture) trajectory."""
     traj = info["trajectory"]  # (n, 4): time, x, y, heading at 100 Hz
     t, xy, heading = traj[:, 0], traj[:, 1:3], np.unwrap(traj[:, 3])
-    _, lateral, _ = path.project(xy)
+    arc, lateral, _ = path.project(xy)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
     every = max(1, round(SAMPLE_S / dt))
     half = max(1, round(0.05 / dt))  # the speed's 100 ms window
@@ -146,7 +146,7 @@ def trial_metrics(info: dict, path) -> dict:
         "outcome": info["outcome"],
         "excluded": bool(exclusion),
         "exclusion": exclusion,
-        "tracking_error_mm": path.area_between(xy) / path.length_mm,
+        "tracking_error_mm": path.area_of(arc, lateral) / path.length_mm,
         "navigation_time_s": float(info["navigation_time_s"]),
         "control_effort": len(stimuli),
         "distance_to_path_mm": np.abs(lateral[samples]).round(3).tolist(),
@@ -161,29 +161,36 @@ def trial_metrics(info: dict, path) -> dict:
     }
 
 
-class TrialRunner:
-    """Runs trials on one simulated beetle (one MuJoCo model) through one env."""
+class TrialBatch:
+    """Trials of up to ``slots`` beetles stepped together through one ``SinePathTask``.
 
-    def __init__(self, config: SweepConfig):
-        from beetle_sim.beetle import make_beetle
+    Each slot runs one beetle's trials in order (its session carried from trial to trial, as
+    the protocol has it), then takes the next beetle waiting. On the physics backend the slots'
+    bodies step together on ``threads`` cores (``BatchedPhysicsEnv``'s body); every row's numbers
+    are its own, so a trial's record is the same whichever slot and batch ran it
+    (``tests/test_sweep.py``). ``slots = 1`` is one trial at a time (``beetle-sim run``).
+    """
+
+    def __init__(self, config: SweepConfig, slots: int = 1, threads: int | None = None):
+        from beetle_sim.envs.sine_path import make_task
         from beetle_sim.response import load_response_params
 
         self.config = config
-        params = load_response_params(**config.response_overrides)
-        self.beetle = make_beetle(config.backend, config.population_seed, params)
-        self._env = None
         self._policy = None
+        # The hand-written controllers act in the continuous space; a policy in its own.
+        action_type = self._controller(None, None).action_type if config.controller == "policy" else "continuous"
+        params = load_response_params(**config.response_overrides)
+        self.task = make_task(
+            slots, config.backend, config.population_seed, params, record=True, threads=threads,
+            action_type=action_type,
+        )  # fmt: skip
+        self.slots = slots
 
-    def env(self, action_type: str):
-        """The runner's env, made on first use with the controller's action space."""
-        from beetle_sim.envs.sine_path import SinePathEnv
+    def path(self, spec: TrialSpec):
+        return self.task.paths[int(spec.reverse)]
 
-        if self._env is None or self._env.action_type != action_type:
-            self._env = SinePathEnv(action_type=action_type, backend=self.config.backend, beetle=self.beetle)
-        return self._env
-
-    def controller(self, spec: TrialSpec, path):
-        """The configured controller for one trial (a policy is loaded once per runner)."""
+    def _controller(self, spec: TrialSpec, path):
+        """The configured controller for one trial (a policy is loaded once per batch)."""
         from beetle_sim.controllers import make_controller
 
         if self.config.controller == "policy":
@@ -194,33 +201,87 @@ class TrialRunner:
             return self._policy
         return make_controller(self.config.controller, path, kp=spec.kp, seed=spec.seed, **self._controller_kwargs())
 
-    def run(self, spec: TrialSpec, session: dict | None) -> dict:
-        """One trial; ``session`` is the beetle's state after its previous trial (None: new)."""
+    def run(self, work, on_record) -> None:
+        """Run ``work``: (specs, session) per beetle, its remaining trials in order and its
+        session after the trial before them (None: a new session). Each finished trial's
+        record goes to ``on_record`` at once."""
+        from collections import deque
+
+        waiting = deque((deque(specs), session) for specs, session in work if specs)
+        queues: list[deque] = [deque() for _ in range(self.slots)]
+        sessions: list[dict | None] = [None] * self.slots
+        running: list[TrialSpec | None] = [None] * self.slots
+        controllers: list = [None] * self.slots
+        started = np.zeros(self.slots)
+        obs = np.zeros((self.slots, *self.task.spec.observation_space.shape), dtype=np.float32)
+
+        def start(k: int) -> None:
+            if not queues[k] and waiting:
+                queues[k], sessions[k] = waiting.popleft()
+            if not queues[k]:
+                running[k] = None
+                return
+            spec = running[k] = queues[k].popleft()
+            options = {"beetle_id": spec.beetle, "t_update": spec.t_update, "reverse": spec.reverse}
+            options["new_session"] = True
+            if sessions[k] is not None:
+                options.update(session=sessions[k], rest_s=REST_S)
+            obs[k], _ = self.task.reset(k, spec.seed, options)
+            controllers[k] = self._controller(spec, self.path(spec))
+            controllers[k].reset()
+            started[k] = time.perf_counter()
+
+        for k in range(self.slots):
+            start(k)
+        # Two halves of the slots in turn: one half's bodies step on the physics threads while
+        # this thread observes, rewards and decides for the other (each row's numbers are its
+        # own, so the split changes no result, only the waiting).
+        halves = [np.arange(h, self.slots, 2) for h in (0, 1)]
+        pending: list = [None, None]
+        while True:
+            for h in (0, 1):
+                if pending[h] is not None:
+                    rows = pending[h].rows
+                    new_obs, _, terminated, truncated, infos = self.task.finish_step(pending[h])
+                    obs[rows] = new_obs
+                    for j in np.flatnonzero(terminated | truncated):
+                        k = int(rows[j])
+                        record = self._record(running[k], infos[j], k, time.perf_counter() - started[k])
+                        sessions[k] = record["session_after"]
+                        on_record(record)
+                        start(k)
+                rows = np.array([k for k in halves[h] if running[k] is not None], dtype=int)
+                pending[h] = self.task.start_step(rows, self._act(controllers, obs, rows)) if len(rows) else None
+            if pending[0] is None and pending[1] is None:
+                break
+
+    def _act(self, controllers: list, obs: np.ndarray, rows: np.ndarray) -> list:
+        if self._policy is not None:  # one policy for every slot: one forward pass
+            return self._policy.act_many(obs[rows])
+        return [controllers[k].act(obs[k]) for k in rows]
+
+    def _record(self, spec: TrialSpec, info: dict, k: int, wall_s: float) -> dict:
         from beetle_sim import __version__
 
-        options = {"beetle_id": spec.beetle, "t_update": spec.t_update, "reverse": spec.reverse}
-        if session is None:
-            options["new_session"] = True
-        else:
-            options.update(new_session=True, session=session, rest_s=REST_S)
-        path = self.env("continuous").task.paths[int(spec.reverse)]
-        controller = self.controller(spec, path)
-        env = self.env(controller.action_type)
-        started = time.perf_counter()
-        obs, info = env.reset(seed=spec.seed, options=options)
-        controller.reset()
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(controller.act(obs))
-            done = terminated or truncated
         return {
             **asdict(spec),
-            **trial_metrics(info, env.path),
-            "session_after": self.beetle.session.to_dict(),
-            "wall_s": time.perf_counter() - started,
+            **trial_metrics(info, self.path(spec)),
+            "session_after": self.task.beetles.session.to_dict(k),
+            "wall_s": wall_s,
             "config_digest": self.config.digest(),
             "version": __version__,
         }
+
+    def run_one(self, spec: TrialSpec, session: dict | None = None) -> dict:
+        """One trial on slot 0; ``session`` is the beetle's state after its previous trial."""
+        records: list[dict] = []
+        self.run([([spec], session)], records.append)
+        return records[0]
+
+    def close(self) -> None:
+        walker = getattr(self.task.beetles.body, "walker", None)
+        if walker is not None:
+            walker.close()
 
     def _controller_kwargs(self) -> dict:
         name = self.config.controller

@@ -1,4 +1,5 @@
-"""``comparison.md`` and ``report.md`` of a sweep."""
+"""Report formatting, in one place: a sweep's ``comparison.md``, ``report.md``, sensitivity table
+and the files ``write_sweep_outputs`` writes; the ``compare`` table of controllers."""
 
 from __future__ import annotations
 
@@ -6,7 +7,10 @@ import math
 from dataclasses import fields, replace
 from pathlib import Path
 
+from beetle_sim.experiments import analysis, figures
 from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, load_paper_table_s2
+from beetle_sim.experiments.comparison import MEASURES
+from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
 from beetle_sim.response import FITTED_FIELDS, ResponseParams
 
 PAPER_EXCLUSIONS = {"trials": 228, "unilateral": 30, "marker_loss": 41, "analysed": 157, "successes": 112}
@@ -98,9 +102,9 @@ def report_md(
         "# Replication sweep: simulated navigation beside the paper",
         "",
         f"beetle-sim {__version__}; configuration: `{config}`.",
-        f"{sweep_info['trials']} trials, {sweep_info['simulated_s']:.0f} simulated s; the trials' own compute "
-        f"{sweep_info['trial_compute_s']:.0f} s ({sweep_info['simulated_per_compute_s']:.0f} simulated s per second "
-        f"per worker); the last invocation took {sweep_info['wall_s']:.0f} s wall on {sweep_info['workers']} workers.",
+        f"{sweep_info['trials']} trials, {sweep_info['simulated_s']:.0f} simulated s; the last invocation ran "
+        f"{sweep_info['trials_run']} of them in {sweep_info['wall_s']:.0f} s wall on {sweep_info['workers']} workers "
+        f"({sweep_info['simulated_per_wall_s']:.0f} simulated s per wall s), the beetles batched.",
         "",
         *(
             [
@@ -325,3 +329,77 @@ def sensitivity_md(runs: list[dict]) -> str:
     success = 100.0 * PAPER_EXCLUSIONS["successes"] / PAPER_EXCLUSIONS["analysed"]
     lines.append(row("(paper, 2.5 and Table S2)", "", success, "not reported", PAPER_EXCLUSIONS, paper))
     return "\n".join(lines) + "\n"
+
+
+def _pct(group: dict) -> str:
+    return f"{group['success_rate_pct']:.1f} % ({group['successes']}/{group['analysed']})"
+
+
+def _stars(p) -> str:
+    if p is None or (isinstance(p, float) and math.isnan(p)):
+        return ""
+    return " ***" if p < 0.001 else " **" if p < 0.01 else " *" if p < 0.05 else ""
+
+
+def _mean_sd_cell(mean: float, sd: float, digits: int = 1) -> str:
+    if math.isnan(mean):
+        return "-"
+    return f"{mean:.{digits}f} ± {sd:.{digits}f}" if not math.isnan(sd) else f"{mean:.{digits}f}"
+
+
+def compare_md(rows: list[dict]) -> str:
+    reference = rows[0]["controller"]
+    lines = [
+        "# Controllers compared on the replication protocol",
+        "",
+        f"Reference (tests are against it): **{reference}**. Success rate over analysed trials (exclusions as "
+        "in 2.5), and over every trial run; the measures over successful trials, mean ± SD. Fisher's exact "
+        "test on success counts, Welch's t-test on the measures: * p < 0.05, ** p < 0.01, *** p < 0.001 "
+        "(p-values in compare.csv).",
+        "",
+        "| t_update (s) | controller | success % (n) | excluded | success % of all trials | "
+        + " | ".join(label for _, label in MEASURES)
+        + " |",
+        "|---|---|---|---|---|" + "---|" * len(MEASURES),
+    ]
+    for key in [*(str(t) for t in T_UPDATES), "all"]:
+        for r in (r for r in rows if r["t_update_s"] == key):
+            success = "-" if math.isnan(r["success_rate_pct"]) else f"{r['success_rate_pct']:.1f}"
+            cells = [
+                _mean_sd_cell(r[name], r[f"{name}_sd"], 2 if name == "tracking_error_mm" else 1)
+                + _stars(r.get(f"{name}_p"))
+                for name, _ in MEASURES
+            ]
+            lines.append(
+                f"| {key} | {r['controller']} | {success}{_stars(r.get('success_p'))} ({r['successes']}/"
+                f"{r['analysed']}) | {r['excluded']} | {r['success_all_trials_pct']:.1f} | " + " | ".join(cells) + " |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def write_sweep_outputs(records: list[dict], config: SweepConfig, out: Path, sweep_info: dict) -> dict:
+    """Write table_s2.csv, comparison.md, report.md and the figures into ``out``."""
+    rows = analysis.table_s2(records)
+    stats = analysis.statistics(records)
+    freq = analysis.frequency_summary(records)
+    checks = analysis.findings(records, rows, freq)
+    exclusions = analysis.exclusion_counts(records)
+    outcomes = analysis.outcome_counts(records)
+    analysis.write_table_s2(rows, out / "table_s2.csv")
+    (out / "comparison.md").write_text(comparison_md(rows))
+    figs = figures.all_figures(records, rows, stats, out)
+    sweep_info = {**sweep_info, "discussion": discussion(rows, checks, records, exclusions, outcomes)}
+    (out / "report.md").write_text(
+        report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes)
+    )
+    overall = 100.0 * exclusions["successes"] / max(exclusions["analysed"], 1)
+    return {
+        "table_s2": rows,
+        "statistics": stats,
+        "frequencies": {str(k): v for k, v in freq.items()},
+        "findings": checks,
+        "exclusions": exclusions,
+        "outcomes": outcomes,
+        "overall_success_pct": overall,
+        "figures": [str(f) for f in figs],
+    }

@@ -1,24 +1,31 @@
-"""Running the replication sweep: parallel, written as it goes, resumable.
+"""Running the replication sweep: the beetles batched, written as it goes, resumable.
 
-Each finished trial is appended at once (flushed and fsynced) as one JSON line to its beetle's
-record file ``DIR/records/beetle_NNN.jsonl``; workers never share a file. A beetle's trials run in
-order in one worker, because attenuation carries over; every record holds the session state after
-its trial, so a rerun restores it and continues with the next trial, never redoing or losing one.
-A truncated last line (a kill mid-write) is dropped and its trial rerun. A worker locks its
-beetle's file while it runs, so a straggler of a killed sweep and its resumption never both write.
-``DIR/sweep.json`` holds the configuration and version; a rerun with other arguments refuses it.
+The pending beetles run together in one ``TrialBatch`` (one slot per beetle, their bodies
+stepped together on ``--workers`` cores on the physics backend). Each finished trial is appended
+at once (flushed and fsynced) as one JSON line to its beetle's record file
+``DIR/records/beetle_NNN.jsonl``; only this process writes them. A beetle's trials run in order,
+because attenuation carries over; every record holds the session state after its trial, so a
+rerun restores it and continues with the next trial, never redoing or losing one. A truncated
+last line (a kill mid-write) is dropped and its trial rerun. ``DIR/sweep.lock`` is held while a
+sweep runs, so two sweeps never write one folder; ``DIR/sweep.json`` holds the configuration and
+version, and a rerun with other arguments refuses it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
-from concurrent.futures import ProcessPoolExecutor
+import time
 from pathlib import Path
-from queue import Empty
 
-from beetle_sim.experiments.protocol import SweepConfig, TrialRunner, design
+from tqdm import tqdm
+
+from beetle_sim.experiments.protocol import SweepConfig, TrialBatch, design
+
+MAX_SLOTS = 64
+"""Beetles stepped together at most (more wait for a free slot)."""
 
 
 def record_file(out: Path, beetle: int) -> Path:
@@ -64,83 +71,54 @@ def prepare(config: SweepConfig, out: Path) -> None:
         meta_path.write_text(json.dumps(meta, indent=1) + "\n")
 
 
-def _run_beetle(args) -> int:
-    """Worker: run one beetle's remaining trials, appending each record as it finishes.
-
-    The worker holds an exclusive lock on the beetle's record file while it runs, so a resumed
-    sweep waits for a straggler of an interrupted one (a worker whose parent was killed) and then
-    reads its complete records; a worker whose parent is gone stops before its next trial.
-    """
-    config, beetle, out, queue = args
-    parent = os.getppid()
-    path = record_file(out, beetle)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("a+") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        done = read_records(path)
-        _repair(path, done)
-        specs = [s for s in design(config) if s.beetle == beetle][len(done) :]
-        if not specs:
-            return 0
-        runner = TrialRunner(config)
-        session = done[-1]["session_after"] if done else None
-        ran = 0
-        with path.open("a") as f:
-            for spec in specs:
-                if os.getppid() != parent:  # orphaned: the sweep that started us is gone
-                    break
-                record = runner.run(spec, session)
-                f.write(json.dumps(record) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
-                session = record["session_after"]
-                ran += 1
-                if queue is not None:
-                    queue.put(1)
-        return ran
+@contextlib.contextmanager
+def _exclusive(out: Path):
+    """Hold ``out/sweep.lock`` for the sweep; a second sweep into the same folder is refused."""
+    with (out / "sweep.lock").open("a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(f"another sweep is running into {out} (it holds {out / 'sweep.lock'})") from None
+        yield
 
 
 def run_sweep(config: SweepConfig, out: Path, workers: int = 2, progress=None) -> list[dict]:
     """Run (or resume) the sweep into ``out``; return every record, beetle by beetle."""
-    prepare(config, out)
-    pending = [b for b in range(config.beetles) if len(read_records(record_file(out, b))) < config.trials]
-    finished = config.beetles * config.trials - sum(
-        config.trials - len(read_records(record_file(out, b))) for b in pending
-    )
-    if progress is not None:
-        progress(finished)
-    if pending and workers <= 1:
-        for b in pending:
-            _run_beetle_with_progress(config, b, out, progress)
-    elif pending:
-        import multiprocessing
+    out.mkdir(parents=True, exist_ok=True)
+    with _exclusive(out):
+        prepare(config, out)
+        work, files, finished = [], {}, 0
+        specs = design(config)
+        for b in range(config.beetles):
+            path = record_file(out, b)
+            done = read_records(path)[: config.trials]
+            _repair(path, done)
+            finished += len(done)
+            todo = [s for s in specs if s.beetle == b][len(done) :]
+            if todo:
+                work.append((todo, done[-1]["session_after"] if done else None))
+        if progress is not None:
+            progress(finished)
+        if work:
+            batch = TrialBatch(config, slots=min(len(work), MAX_SLOTS), threads=workers)
+            try:
+                with contextlib.ExitStack() as stack:
 
-        context = multiprocessing.get_context("spawn")
-        with context.Manager() as manager:
-            queue = manager.Queue()
-            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-                futures = [pool.submit(_run_beetle, (config, b, out, queue)) for b in pending]
-                while True:  # tick per finished trial; stop when every worker is done
-                    try:
-                        queue.get(timeout=0.5)
-                    except Empty:
-                        if all(f.done() for f in futures):
-                            break
-                        continue
-                    if progress is not None:
-                        progress(1)
-                for future in futures:
-                    future.result()  # re-raise a worker's error here
+                    def write(record: dict) -> None:
+                        b = record["beetle"]
+                        if b not in files:
+                            files[b] = stack.enter_context(record_file(out, b).open("a"))
+                        f = files[b]
+                        f.write(json.dumps(record) + "\n")
+                        f.flush()
+                        os.fsync(f.fileno())
+                        if progress is not None:
+                            progress(1)
+
+                    batch.run(work, write)
+            finally:
+                batch.close()
     return load_all(config, out)
-
-
-def _run_beetle_with_progress(config, beetle, out, progress) -> None:
-    class _Ticks:
-        def put(self, n):
-            if progress is not None:
-                progress(n)
-
-    _run_beetle((config, beetle, out, _Ticks()))
 
 
 def load_all(config: SweepConfig, out: Path) -> list[dict]:
@@ -150,4 +128,23 @@ def load_all(config: SweepConfig, out: Path) -> list[dict]:
     return records
 
 
-__all__ = ["SweepConfig", "load_all", "prepare", "read_records", "run_sweep"]
+def one_sweep(config: SweepConfig, out: Path, workers: int) -> tuple[list[dict], dict]:
+    total = config.beetles * config.trials
+    before = {(r["beetle"], r["trial"]) for r in load_all(config, out)} if (out / "sweep.json").is_file() else set()
+    started = time.perf_counter()
+    with tqdm(total=total, desc=f"sweep {out.name}", unit="trial", disable=None) as bar:
+        records = run_sweep(config, out, workers=workers, progress=bar.update)
+    wall = time.perf_counter() - started
+    ran = [r for r in records if (r["beetle"], r["trial"]) not in before]
+    simulated_now = sum(r["navigation_time_s"] for r in ran)
+    return records, {
+        "trials": len(records),
+        "trials_run": len(ran),
+        "wall_s": wall,
+        "simulated_s": sum(r["navigation_time_s"] for r in records),
+        "workers": workers,
+        "simulated_per_wall_s": simulated_now / max(wall, 1e-9),
+    }
+
+
+__all__ = ["SweepConfig", "load_all", "one_sweep", "prepare", "read_records", "run_sweep"]

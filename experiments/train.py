@@ -28,6 +28,7 @@ from typing import get_type_hints
 
 from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
 from beetle_sim.envs.sine_path import OBSERVATION
+from beetle_sim.experiments.options import add_backend
 
 
 @dataclass(frozen=True)
@@ -380,7 +381,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         help="subproc: one env per process; batched: all envs in one numpy batch (reduced backend)",
     )
     p.add_argument("--seed", type=int, default=d.seed)
-    p.add_argument("--backend", default=d.backend, help="reduced (default, fast) or physics")
+    add_backend(p, d.backend)
     p.add_argument("--population", type=int, default=d.population_seed, help="population seed of training beetles")
     p.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every, help="env steps")
     p.add_argument("--eval-every", type=int, default=d.eval_every, help="env steps")

@@ -26,8 +26,10 @@ import numpy as np
 
 from beetle_sim.beetle import make_beetle
 from beetle_sim.characterization import CharacterizationProtocol, run_characterization
-from beetle_sim.experiments.evaluate import summarize
+from beetle_sim.experiments.comparison import summarize
+from beetle_sim.experiments.options import add_workers
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
+from beetle_sim.experiments.sweep import one_sweep
 
 SUCCESS_TOLERANCE_PP = 10.0
 """Overall success rates within 10 points; per t_update 15 (fewer trials)."""
@@ -45,7 +47,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         "--beetles", type=int, default=SweepConfig.beetles, help=f"sweep beetles ({SweepConfig.trials} trials each)"
     )
     p.add_argument("--characterize-beetles", type=int, default=CharacterizationProtocol().beetles)
-    p.add_argument("--workers", type=int, default=2)
+    add_workers(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("out/validate_reduced"))
     p.set_defaults(run=run)
@@ -149,10 +151,6 @@ def validation_md(checks: list[dict], timing: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> dict:
-    from beetle_sim.experiments.sweep_cmd import one_sweep
-
-    if not 1 <= args.workers <= 64:
-        raise ValueError(f"--workers must be in [1, 64], got {args.workers}")
     sweeps, timing = {}, {}
     for backend in ("physics", "reduced"):
         config = SweepConfig(beetles=args.beetles, seed=args.seed, backend=backend)
@@ -160,7 +158,7 @@ def run(args: argparse.Namespace) -> dict:
         records, info = one_sweep(config, args.out / f"sweep_{backend}", args.workers)
         sweeps[backend] = records
         timing.setdefault("P-controller sweep", {})[f"{backend}_wall_s"] = time.perf_counter() - started
-        timing["P-controller sweep"][f"{backend}_rtf"] = info["simulated_per_compute_s"]
+        timing["P-controller sweep"][f"{backend}_rtf"] = info["simulated_per_wall_s"]
     chars = {b: characterize(b, args.characterize_beetles, args.seed, args.workers) for b in ("physics", "reduced")}
     timing["Table S1 characterisation"] = {
         **{f"{b}_wall_s": c["wall_s"] for b, c in chars.items()},

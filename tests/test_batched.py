@@ -6,18 +6,31 @@ from gymnasium.utils.env_checker import check_env
 
 from beetle_sim.controllers import PController
 from beetle_sim.envs.batched import BatchedPhysicsEnv, BatchedReducedEnv
-from beetle_sim.envs.path import NearProjector, Path
+from beetle_sim.envs.path import Path
 from beetle_sim.envs.session import ProtocolEnv
 
 
-def test_the_tree_projection_equals_the_brute_force_one():
-    path = Path.sine()
+def _brute_force(path: Path, points: np.ndarray):
+    """Every point against every segment, the textbook way (the pruning's reference)."""
+    rel = points[:, None, :] - path._start[None]
+    t = np.clip(np.einsum("nkd,kd->nk", rel, path._seg) / path._seg_len**2, 0.0, 1.0)
+    offset = rel - t[..., None] * path._seg[None]
+    dist = np.hypot(offset[..., 0], offset[..., 1])
+    k = np.argmin(dist, axis=1)
+    rows = np.arange(len(points))
+    return path._cum[k] + t[rows, k] * path._seg_len[k], dist[rows, k]
+
+
+@pytest.mark.parametrize("path", [Path.sine(), Path([[-500, -250], [0, 200], [10, 200], [500, -250]])])
+def test_the_pruned_projection_equals_the_brute_force_one_everywhere(path):
     rng = np.random.default_rng(0)
-    points = path.point_at(rng.uniform(0, path.length_mm, 5000)) + rng.normal(0, 60, (5000, 2))
-    points = np.concatenate([points, rng.uniform([-600, -300], [600, 300], (5000, 2))])
-    exact, near = path.project(points), NearProjector(path).project(points)
-    np.testing.assert_allclose(near[0], exact[0], atol=1e-9)  # arc length
-    np.testing.assert_allclose(near[1], exact[1], atol=1e-9)  # lateral offset
+    near = path.point_at(rng.uniform(0, path.length_mm, 5000)) + rng.normal(0, 60, (5000, 2))
+    anywhere = rng.uniform([-600, -300], [600, 300], (5000, 2))
+    for points in (near, anywhere, path.points, path._start + 0.5 * path._seg):
+        arc, lateral, _ = path.project(points)
+        arc_ref, dist_ref = _brute_force(path, points)
+        np.testing.assert_allclose(arc, arc_ref, atol=1e-9)
+        np.testing.assert_allclose(np.abs(lateral), dist_ref, atol=1e-9)
 
 
 def _compare(batched, singles, steps: int, actions, atol: float = 0.0) -> dict:

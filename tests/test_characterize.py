@@ -3,15 +3,20 @@
 import json
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from beetle_sim.beetle import Beetles
+from beetle_sim.characterization import CharacterizationProtocol, frequency_bin
 from beetle_sim.drive_map import load_drive_map
 from beetle_sim.experiments.cli import main
+from beetle_sim.fit import _emulate, _Emulation, cell_stats, emulated_angles, stored_realisation
 from beetle_sim.model_files import assets_dir
 from beetle_sim.reference import load_table_s1
 from beetle_sim.response import load_response_params
+from beetle_sim.stimuli import AntennaStimulus
 
 EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
 
@@ -100,12 +105,51 @@ def test_full_characterisation_reproduces_table_s1(tmp_path):
     assert result["wall_s"] < 600
 
 
-def test_committed_fit_matches_table_s1_at_the_model_level():
-    report = json.loads((assets_dir() / "response_fit.json").read_text())["report"]
-    for cell in report["cells"]:
-        assert abs(cell["fit_mean_deg"] - cell["paper_mean_deg"]) <= 2.0
-        assert abs(cell["fit_sd_deg"] - cell["paper_sd_deg"]) <= 0.25 * cell["paper_sd_deg"]
-    load_response_params()  # and it loads
+def test_the_committed_parameters_reproduce_table_s1_on_beetles_the_fit_never_saw():
+    """The committed response model, through the fit's emulation and the stored realisation
+    curve, recomputed here on a Monte-Carlo population of another seed: each Table S1 cell's mean
+    within 2 deg and SD within 25 %. Fails if the parameters, the emulation or the curve change."""
+    params = load_response_params()
+    realisation, _ = stored_realisation()
+    protocol = CharacterizationProtocol()
+    fit_seed = json.loads((assets_dir() / "response_fit.json").read_text())["report"]["seed"]
+    emu = _emulate(params, protocol, beetles=400, seed=fit_seed + 2027)
+    stats = cell_stats(emu.side, emu.bin, emulated_angles(params, emu, protocol, realisation), protocol.outlier_sd)
+    for paper, (mean, sd) in zip(load_table_s1(), stats, strict=True):
+        assert abs(mean - paper["mean_deg"]) <= 2.0, (paper, mean)
+        assert abs(sd - paper["sd_deg"]) <= 0.25 * paper["sd_deg"], (paper, sd)
+
+
+@pytest.mark.parametrize(("side", "frequency_hz"), [("left", 12.0), ("right", 30.0), ("right", 40.0)])
+def test_the_fits_emulated_turn_is_the_response_models_turn(side, frequency_hz):
+    """The fit's closed-form turning angle is what the simulator's response model produces over
+    the turn window for the same stimulus (no gain scatter, no wander, a fresh session)."""
+    params = replace(load_response_params(), gain_log_sd=(0.0, 0.0), wander_yaw_sd_deg_s=0.0)
+    protocol = CharacterizationProtocol()
+    beetles = Beetles(1, "reduced", params=params)
+    beetles.select(0, 3)
+    beetles.start_trial(0, seed=1)
+    stimulus = AntennaStimulus(side, frequency_hz)
+    beetles.stimulate([0], [stimulus])
+    yaw, _ = beetles.cns.advance([0], [round(protocol.turn_window_s / beetles.dt)])
+    simulated = float(yaw.sum() * beetles.dt)
+    k = 0 if side == "left" else 1
+    one = _Emulation(
+        side=np.array([k]),
+        frequency=np.array([frequency_hz]),
+        duration=np.array([stimulus.duration_s]),
+        bin=np.array([frequency_bin(frequency_hz)]),
+        attenuation=np.ones(1),
+        z_beetle=np.zeros(1),
+        z_stimulus=np.zeros(1),
+        wander_deg=np.zeros(1),
+        elytra_attenuation=np.ones(1),
+        elytra_duration_s=0.2,
+        z_realisation=np.zeros(1),
+    )
+    emulated = float(emulated_angles(params, one, protocol)[0])
+    assert abs(simulated) > 5.0
+    assert simulated == pytest.approx(emulated, rel=0.01)  # a 10 ms Riemann sum of the closed form
 
 
 def test_calibrate_regenerates_a_usable_drive_map(tmp_path, capsys):

@@ -35,7 +35,9 @@ def test_env_checkers_pass(action_type):
 
 @pytest.mark.parametrize("action_type", ["discrete", "continuous"])
 def test_ppo_runs_2000_steps(action_type):
-    model = PPO("MlpPolicy", gym.make(ENV_ID, action_type=action_type), n_steps=500, batch_size=100, seed=0)
+    # The SB3 contract is the point here, not the body: the reduced backend runs the same task code.
+    env = gym.make(ENV_ID, action_type=action_type, backend="reduced")
+    model = PPO("MlpPolicy", env, n_steps=500, batch_size=100, seed=0)
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(2000)
     # It learned from the env's own rollouts: the weights moved, the beetle moved in the

@@ -12,8 +12,8 @@ import pytest
 from beetle_sim.envs import Path
 from beetle_sim.experiments.analysis import outcome_counts
 from beetle_sim.experiments.cli import main
-from beetle_sim.experiments.protocol import PAIRS, SweepConfig, design, longest_unilateral_run
-from beetle_sim.experiments.sweep import read_records, record_file
+from beetle_sim.experiments.protocol import PAIRS, SweepConfig, TrialBatch, design, longest_unilateral_run
+from beetle_sim.experiments.sweep import _exclusive, read_records, record_file, run_sweep
 from beetle_sim.model_files import assets_dir
 
 EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
@@ -179,3 +179,47 @@ def test_run_command_reports_one_trial(tmp_path, capsys):
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert {"success", "tracking_error_mm", "navigation_time_s", "control_effort"} <= set(result)
     assert (tmp_path / "trajectory.png").stat().st_size > 10_000
+
+
+def _without_wall(record: dict) -> dict:
+    return {k: v for k, v in record.items() if k != "wall_s"}
+
+
+def test_a_batched_trial_is_the_trial_run_alone():
+    """Beetles stepped together (physics bodies on two threads, halves interleaved) give every
+    record exactly as the same beetle gives it alone, one trial at a time."""
+    config = SweepConfig(beetles=3, trials=2)
+    specs = design(config)
+    work = [([s for s in specs if s.beetle == b], None) for b in range(3)]
+    together: list[dict] = []
+    batch = TrialBatch(config, slots=3, threads=2)
+    try:
+        batch.run(work, together.append)
+    finally:
+        batch.close()
+    alone: list[dict] = []
+    single = TrialBatch(config, slots=1, threads=1)
+    try:
+        for item in work:
+            single.run([item], alone.append)
+    finally:
+        single.close()
+    key = lambda r: (r["beetle"], r["trial"])  # noqa: E731
+    assert len(together) == 6
+    for a, b in zip(sorted(together, key=key), sorted(alone, key=key), strict=True):
+        a, b = _without_wall(a), _without_wall(b)
+        assert a.keys() == b.keys()
+        for name in a:
+            # numpy's vectorised sin/cos/arctan2 may differ in the last bit between array
+            # lengths (the capture filter's batch): equal to 1e-12, everything else exactly.
+            if isinstance(a[name], float):
+                assert a[name] == pytest.approx(b[name], rel=1e-12, abs=1e-12), (key(a), name)
+            else:
+                assert a[name] == b[name], (key(a), name)
+
+
+def test_a_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path):
+    out = tmp_path / "sweep"
+    out.mkdir()
+    with _exclusive(out), pytest.raises(ValueError, match="another sweep is running"):
+        run_sweep(SweepConfig(beetles=1, trials=1, backend="reduced"), out, workers=1)

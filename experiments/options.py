@@ -1,0 +1,64 @@
+"""Command-line options shared by the subcommands, defined once: their defaults come from the
+config dataclasses and their checks run at parse time, so an error names the flag and the range."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import fields
+
+from beetle_sim.beetle import BACKENDS
+from beetle_sim.experiments.protocol import SweepConfig
+from beetle_sim.response import ResponseParams
+
+MAX_WORKERS = 64
+
+
+def bounded_int(low: int, high: int):
+    """An argparse type: an integer in [low, high] (argparse names the flag in its error)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}], got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}], got {value}")
+        return value
+
+    return parse
+
+
+def add_workers(parser: argparse.ArgumentParser, what: str = "cores the beetles' bodies step on") -> None:
+    parser.add_argument("--workers", type=bounded_int(1, MAX_WORKERS), default=2, help=f"{what} (default 2)")
+
+
+def add_backend(parser: argparse.ArgumentParser, default: str = "physics") -> None:
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default=default,
+        help=f"the body: physics (the MuJoCo hexapod) or reduced (planar kinematics); default {default}",
+    )
+
+
+def add_design(parser: argparse.ArgumentParser) -> None:
+    """--beetles and --trials of the replication design, defaults from ``SweepConfig``."""
+    parser.add_argument("--beetles", type=int, default=SweepConfig.beetles, help="virtual beetles")
+    parser.add_argument("--trials", type=int, default=SweepConfig.trials, help="trials per beetle")
+
+
+def parse_vary(items: list[str], flag: str = "--vary") -> list[tuple[str, list[float]]]:
+    """``PARAM=V1,V2,...`` items of a response-parameter option (errors name ``flag``)."""
+    names = {f.name for f in fields(ResponseParams)}
+    out = []
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"{flag} must be PARAM=V1,V2,..., got {item!r}")
+        name, values = item.split("=", 1)
+        if name not in names:
+            raise ValueError(f"{flag} parameter must be a ResponseParams field, got {name!r}")
+        try:
+            out.append((name, [float(v) for v in values.split(",") if v]))
+        except ValueError as err:
+            raise ValueError(f"{flag} values must be numbers, got {values!r}") from err
+    return out

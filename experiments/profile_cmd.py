@@ -1,0 +1,88 @@
+"""``beetle-sim profile``: how well Table S1 allows each value of an assumed response parameter
+(profile likelihood, the turning parameters refitted at each value)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from beetle_sim.characterization import CharacterizationProtocol
+from beetle_sim.experiments.options import parse_vary
+from beetle_sim.fit import profile_likelihood, stored_realisation
+from beetle_sim.response import ResponseParams
+
+
+def register(sub, common: argparse.ArgumentParser) -> None:
+    q = sub.add_parser(
+        "profile",
+        parents=[common],
+        help="how well Table S1 allows each value of an assumed response parameter (profile likelihood)",
+    )
+    q.add_argument("--param", required=True, metavar="PARAM=V1,V2,...", help="an assumed ResponseParams field")
+    q.add_argument(
+        "--with",
+        dest="fixed",
+        action="append",
+        default=[],
+        metavar="PARAM=VALUE",
+        help="hold another assumption at this value throughout (repeatable)",
+    )
+    q.add_argument("--beetles", type=int, default=400, help="Monte-Carlo beetles of the likelihood")
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument(
+        "--turn-window",
+        type=float,
+        default=None,
+        help="seconds after onset over which a turning angle is measured (default: the characterisation's 0.6)",
+    )
+    q.add_argument("--out", type=Path, required=True)
+    q.set_defaults(run=run_profile)
+
+
+def run_profile(args: argparse.Namespace) -> dict:
+    if args.beetles < 10:
+        raise ValueError(f"--beetles must be >= 10, got {args.beetles}")
+    [(name, values)] = parse_vary([args.param], "--param")
+    fixed = {}
+    for item in parse_vary(args.fixed, "--with"):
+        if len(item[1]) != 1 or item[0] == name:
+            raise ValueError(f"--with takes one value of another parameter, got {item[0]}={item[1]}")
+        fixed[item[0]] = item[1][0]
+    params = replace(ResponseParams(), **fixed)
+    realisation, elytra = stored_realisation()
+    default = getattr(ResponseParams(), name)
+    if default not in values:
+        values = sorted([*values, default])
+    protocol = CharacterizationProtocol()
+    if args.turn_window is not None:
+        protocol = replace(protocol, turn_window_s=args.turn_window)  # validated by the protocol
+    rows = profile_likelihood(name, values, params, realisation, elytra, args.beetles, args.seed, protocol)
+    lines = [
+        f"# Profile likelihood of `{name}` against Table S1",
+        "",
+        f"At each value the turning parameters are refitted (`beetle-sim fit`'s likelihood, {args.beetles} "
+        f"Monte-Carlo beetles, turning angles over {protocol.turn_window_s:g} s after onset, the body's stored "
+        "realisation curve"
+        + "".join(f", `{k}` = {v:g}" for k, v in fixed.items())
+        + "). LR: twice the rise of the negative "
+        "log-likelihood over the lowest row; p: its χ²(1) tail (how strongly Table S1 argues against the value).",
+        "",
+        "| value | negative log-likelihood | LR | p | worst cell SD, fit / paper (deg) |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        worst = max(r["cells"], key=lambda c: abs(c["fit_sd_deg"] / c["paper_sd_deg"] - 1.0))
+        mark = " (default)" if r["value"] == default else ""
+        lines.append(
+            f"| {r['value']:g}{mark} | {r['negative_log_likelihood']:.2f} | {r['likelihood_ratio']:.2f} | "
+            f"{r['p_value']:.3g} | {worst['side']} {worst['freq_low_hz']}-{worst['freq_high_hz']} Hz: "
+            f"{worst['fit_sd_deg']:.2f} / {worst['paper_sd_deg']:.2f} |"
+        )
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "profile.md").write_text("\n".join(lines) + "\n")
+    (args.out / "profile.json").write_text(json.dumps({"param": name, "rows": rows}, indent=1) + "\n")
+    print("\n".join(lines[-len(rows) - 2 :]))
+    print(f"wrote {args.out}/profile.md and profile.json")
+    return {"param": name, "rows": [{k: v for k, v in r.items() if k != "cells"} for r in rows]}
