@@ -71,6 +71,8 @@ class ReducedBody:
         speed, yaw = np.meshgrid(MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S, indexing="ij")
         forward, turn = drive_map(speed.ravel(), yaw.ravel())
         self.table = self.steady_motion(forward, turn).reshape(*speed.shape, 2)
+        t = self.table  # each cell's four corners together, (S-1, W-1, 4, 2): one gather per lookup
+        self._corners = np.stack([t[:-1, :-1], t[:-1, 1:], t[1:, :-1], t[1:, 1:]], axis=2)
         self.dt = float(dt)
         self._keep = math.exp(-(gait or GaitParams()).amplitude_rate * self.dt)
         self._height = (anatomy or Anatomy()).stand_height_mm
@@ -107,8 +109,8 @@ class ReducedBody:
         i = np.minimum((s / ds).astype(int), len(s_axis) - 2)
         j = np.minimum((w / dw).astype(int), len(w_axis) - 2)
         a, b = (s / ds - i)[..., None], (w / dw - j)[..., None]
-        t = self.table
-        return (1 - a) * ((1 - b) * t[i, j] + b * t[i, j + 1]) + a * ((1 - b) * t[i + 1, j] + b * t[i + 1, j + 1])
+        c = self._corners[i, j]
+        return (1 - a) * ((1 - b) * c[..., 0, :] + b * c[..., 1, :]) + a * ((1 - b) * c[..., 2, :] + b * c[..., 3, :])
 
     def start_move(self, rows, speed_mm_s, yaw_deg_s, steps):
         """``move`` done at once (numpy, no threads); the call returned gives its motion."""
@@ -119,17 +121,18 @@ class ReducedBody:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
         m, n = speed_mm_s.shape
         steady = self.lookup(speed_mm_s, yaw_deg_s)
-        motion = np.empty_like(steady)
         keep = self._keep
-        for j in range(2):  # the body follows the drive with the gait's amplitude lag
-            motion[..., j], _ = lfilter(
-                [1 - keep], [1, -keep], steady[..., j], axis=1, zi=(keep * self.motion[rows, j])[:, None]
-            )
+        # The body follows the drive with the gait's amplitude lag: speed and yaw rate of every
+        # row filtered in one call, (2, m, n) along the steps.
+        lagged, _ = lfilter(
+            [1 - keep], [1, -keep], np.moveaxis(steady, -1, 0), axis=2, zi=(keep * self.motion[rows].T)[..., None]
+        )
+        motion = np.moveaxis(lagged, 0, -1)
         heading = self.pose[rows, 2:3] + np.cumsum(np.radians(motion[..., 1]) * self.dt, axis=1)
         x = self.pose[rows, 0:1] + np.cumsum(motion[..., 0] * np.cos(heading) * self.dt, axis=1)
         y = self.pose[rows, 1:2] + np.cumsum(motion[..., 0] * np.sin(heading) * self.dt, axis=1)
         last = np.arange(m), steps - 1
-        self.pose[rows] = np.c_[x[last], y[last], heading[last]]
+        self.pose[rows] = np.stack([x[last], y[last], heading[last]], axis=1)
         self.motion[rows] = motion[last]
         past = np.arange(n)[None, :] >= steps[:, None]  # padding repeats the last pose
         x, y, heading = (np.where(past, v[last][:, None], v) for v in (x, y, heading))
@@ -139,6 +142,6 @@ class ReducedBody:
             y_mm=y,
             heading_rad=_wrap(heading),
             z_mm=np.full((m, n), self._height),
-            drive=np.c_[forward, turn],
+            drive=np.stack([forward, turn], axis=1),
             unstable=np.zeros(m, dtype=bool),
         )

@@ -635,20 +635,22 @@ class ResponseModel:
         r = np.arange(m)[:, None]
         live, ev_time, ev_dur = live[r, order], ev_time[r, order], ev_dur[r, order]
         ev_yaw, ev_speed = self._ev_yaw[rows][r, order], self._ev_speed[rows][r, order]
-        for j in range(int(live.sum(axis=1).max(initial=0))):
-            on = live[:, j : j + 1]
-            amp_yaw = np.where(on, ev_yaw[:, j : j + 1], 0.0)
-            amp_speed = np.where(on, ev_speed[:, j : j + 1], 0.0)
+        e = int(live.sum(axis=1).max(initial=0))
+        if e:
+            on = live[:, :e, None]
+            amp_yaw = np.where(on, ev_yaw[:, :e, None], 0.0)
+            amp_speed = np.where(on, ev_speed[:, :e, None], 0.0)
             elytra = amp_speed != 0.0
-            shape = train_response(
-                times - ev_time[:, j : j + 1],
+            shape = train_response(  # (m, events, n): every live response at every step at once
+                times[:, None, :] - ev_time[:, :e, None],
                 p.latency_s,
                 np.where(elytra, p.elytra_rise_tau_s, p.rise_tau_s),
-                ev_dur[:, j : j + 1],
+                ev_dur[:, :e, None],
                 np.where(elytra, p.elytra_decay_tau_s, p.decay_tau_s),
             )
-            induced += amp_yaw * shape
-            speed += amp_speed * shape
+            for j in range(e):  # summed oldest first, one event after the other
+                induced += amp_yaw[:, j] * shape[:, j]
+                speed += amp_speed[:, j] * shape[:, j]
         speed += p.turn_run_mm_per_deg * np.abs(induced)
         self.time_s[rows] = times[last]
         self.session.recover_to(self.trial_start_clock_s[rows] + self.time_s[rows], p, rows)

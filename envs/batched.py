@@ -123,7 +123,7 @@ class BatchedEnv(VecEnv):
         self._actions = self._decode_batch(actions)
 
     def step_wait(self):
-        obs, rewards, terminated, truncated, infos = self._step_all(self._actions)
+        obs, rewards, terminated, truncated, infos = self.task.step(np.arange(self.num_envs), self._actions)
         done = terminated | truncated
         ended = np.flatnonzero(done)
         for e in ended:
@@ -134,20 +134,6 @@ class BatchedEnv(VecEnv):
         if len(ended):
             self._next_trials(ended)
         return self.task.obs.copy(), rewards.astype(np.float32), done, infos
-
-    def _step_all(self, actions: list):
-        """``task.step`` over every env; on threaded physics in two halves, so one half's
-        observing and rewarding runs while the other half's bodies step."""
-        walker = getattr(self.task.beetles.body, "walker", None)
-        if walker is None or walker.threads == 1 or self.num_envs < 2:
-            return self.task.step(np.arange(self.num_envs), actions)
-        halves = (np.arange(0, self.num_envs, 2), np.arange(1, self.num_envs, 2))
-        pending = [self.task.start_step(rows, [actions[e] for e in rows]) for rows in halves]
-        parts = [self.task.finish_step(p) for p in pending]
-        order = np.argsort(np.concatenate(halves))
-        obs, rewards, terminated, truncated = (np.concatenate([part[i] for part in parts])[order] for i in range(4))
-        infos = parts[0][4] + parts[1][4]
-        return obs, rewards, terminated, truncated, [infos[j] for j in order]
 
     def close(self) -> None:
         walker = getattr(self.task.beetles.body, "walker", None)

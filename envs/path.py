@@ -18,6 +18,8 @@ from beetle_sim.body import Arena
 SINE_AMPLITUDE_MM = 170.0
 SINE_WAVELENGTH_MM = 850.0
 PROJECTION_ROUNDS = (16, 48)
+BRUTE_FORCE_PAIRS = 4096
+"""Up to this many point-segment pairs ``Path.project`` measures them all without the tree."""
 """Candidate segments per point in ``Path.project``'s rounds before it measures all of them."""
 SINE_STEP_MM = 5.0
 """Spacing of the sine's polyline vertices; the chord error is below 0.04 mm (curvature <= 0.0093/mm)."""
@@ -102,8 +104,13 @@ class Path:
         p = np.asarray(xy_mm, dtype=float)
         flat = p.reshape(-1, 2)
         n = len(flat)
-        best_seg, best_t, best_d2 = np.zeros(n, dtype=int), np.zeros(n), np.zeros(n)
-        todo = np.arange(n)
+        everything = np.arange(len(self._seg))
+        if n * len(self._seg) <= BRUTE_FORCE_PAIRS:  # a few points: all segments at once, no tree
+            best_seg, best_t, best_d2 = self._nearest(flat, np.broadcast_to(everything, (n, len(everything))))
+            todo = np.arange(0)
+        else:
+            best_seg, best_t, best_d2 = np.zeros(n, dtype=int), np.zeros(n), np.zeros(n)
+            todo = np.arange(n)
         for candidates in PROJECTION_ROUNDS:
             if len(todo) == 0 or candidates >= len(self._seg):
                 break
@@ -114,8 +121,9 @@ class Path:
             best_seg[done], best_t[done], best_d2[done] = k[certain], t[certain], d2[certain]
             todo = todo[~certain]
         if len(todo):
-            everything = np.broadcast_to(np.arange(len(self._seg)), (len(todo), len(self._seg)))
-            best_seg[todo], best_t[todo], best_d2[todo] = self._nearest(flat[todo], everything)
+            best_seg[todo], best_t[todo], best_d2[todo] = self._nearest(
+                flat[todo], np.broadcast_to(everything, (len(todo), len(everything)))
+            )
         seg = self._seg[best_seg]
         offset = flat - (self._start[best_seg] + best_t[:, None] * seg)
         cross = seg[:, 0] * offset[:, 1] - seg[:, 1] * offset[:, 0]

@@ -354,15 +354,19 @@ class SinePathTask:
                 arc[sel], lateral[sel], tangent[sel] = path.project(xy[sel])
         return arc, lateral, tangent
 
-    def _observe(self, rows: np.ndarray, pose: np.ndarray, speed: np.ndarray, turn_rate: np.ndarray) -> np.ndarray:
-        """Observations of rows at their filtered poses (m, 3), at their trials' current time."""
+    def _observe(
+        self, rows: np.ndarray, pose: np.ndarray, speed: np.ndarray, turn_rate: np.ndarray, projected=None
+    ) -> np.ndarray:
+        """Observations of rows at their filtered poses (m, 3), at their trials' current time
+        (``projected``: the poses' projection onto the path, when the caller has it)."""
         x, y, heading = pose[:, 0], pose[:, 1], pose[:, 2]
-        arc, lateral, tangent = self._project(rows, pose[:, :2])
+        arc, lateral, tangent = projected if projected is not None else self._project(rows, pose[:, :2])
         ahead, goal = np.empty((len(rows), 2)), np.empty((len(rows), 2))
         for r, path in enumerate(self.paths):
             sel = self.reverse[rows] == bool(r)
-            ahead[sel] = path.point_at(arc[sel] + self.spec.lookahead_mm)
-            goal[sel] = path.destination_mm
+            if sel.any():
+                ahead[sel] = path.point_at(arc[sel] + self.spec.lookahead_mm)
+                goal[sel] = path.destination_mm
         self.carrot_mm[rows] = ahead
         dx, dy = ahead[:, 0] - x, ahead[:, 1] - y
         kinds = self.last_kind[rows]
@@ -487,19 +491,21 @@ class SinePathTask:
         moving = span > 1
         speed = np.where(moving, np.hypot(tail[:, 0] - head[:, 0], tail[:, 1] - head[:, 1]) / seconds, 0.0)
         turn_rate = np.where(moving, np.degrees(_wrap(tail[:, 2] - head[:, 2])) / seconds, 0.0)
-        obs = self._observe(rows, tail, speed, turn_rate)
-        obs = np.where(unstable[:, None], self.obs[rows], obs)  # never NaN: keep the last valid observation
-
-        # Distance to the path at 10 Hz, and progress at the step's end.
+        # Distance to the path at 10 Hz, and progress at the step's end. The last sample is the
+        # step's last frame, so its projection is also the observation's.
         every_sample = round(self.rate / REWARD_SAMPLE_HZ)
         sample = (end[:, None] - 1) % every_sample + every_sample * np.arange(n // every_sample + 1)[None, :]
         in_step = sample < end[:, None]
         points = filtered[np.arange(m)[:, None], np.minimum(sample, n - 1), :2]
-        arc, lateral, _ = self._project(rows, points)
+        arc, lateral, tangent = self._project(rows, points)
         # A running sum read at each row's last sample: the same additions whatever the padding.
         count = in_step.sum(axis=1)
         mean_lateral = np.cumsum(np.abs(lateral) * in_step, axis=1)[np.arange(m), count - 1] / count
-        new_arc = arc[np.arange(m), (end - 1) // every_sample]
+        at_end = np.arange(m), (end - 1) // every_sample
+        new_arc = arc[at_end]
+
+        obs = self._observe(rows, tail, speed, turn_rate, (new_arc, lateral[at_end], tangent[at_end]))
+        obs = np.where(unstable[:, None], self.obs[rows], obs)  # never NaN: keep the last valid observation
         terms = reward_terms(
             self.spec.reward_weights,
             progress_mm=new_arc - self.arc_mm[rows],
@@ -513,7 +519,7 @@ class SinePathTask:
         reward = sum(terms.values())
         self.arc_mm[rows] = new_arc
         self.obs[rows] = obs
-        terminated = np.isin(outcome, (0, 1, 3))
+        terminated = (outcome == 0) | (outcome == 1) | (outcome == 3)
         truncated = outcome == 2
         self.done[rows] = terminated | truncated
 

@@ -139,7 +139,7 @@ def validation_md(checks: list[dict], timing: dict) -> str:
         )
     lines += [
         "",
-        "| Run | physics wall s | reduced wall s | simulated s per core-second (physics / reduced) |",
+        "| Run | physics wall s | reduced wall s | simulated s per wall s (physics / reduced) |",
         "|---|---|---|---|",
     ]
     for name, t in timing.items():
@@ -162,7 +162,7 @@ def run(args: argparse.Namespace) -> dict:
     chars = {b: characterize(b, args.characterize_beetles, args.seed, args.workers) for b in ("physics", "reduced")}
     timing["Table S1 characterisation"] = {
         **{f"{b}_wall_s": c["wall_s"] for b, c in chars.items()},
-        **{f"{b}_rtf": c["simulated_s"] / (c["wall_s"] * args.workers) for b, c in chars.items()},
+        **{f"{b}_rtf": c["simulated_s"] / c["wall_s"] for b, c in chars.items()},
     }
     checks = sweep_checks(sweeps["physics"], sweeps["reduced"])
     checks += characterization_checks(chars["physics"], chars["reduced"])

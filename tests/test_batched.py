@@ -26,7 +26,7 @@ def test_the_pruned_projection_equals_the_brute_force_one_everywhere(path):
     rng = np.random.default_rng(0)
     near = path.point_at(rng.uniform(0, path.length_mm, 5000)) + rng.normal(0, 60, (5000, 2))
     anywhere = rng.uniform([-600, -300], [600, 300], (5000, 2))
-    for points in (near, anywhere, path.points, path._start + 0.5 * path._seg):
+    for points in (near, anywhere, path.points, path._start + 0.5 * path._seg, anywhere[:7]):
         arc, lateral, _ = path.project(points)
         arc_ref, dist_ref = _brute_force(path, points)
         np.testing.assert_allclose(arc, arc_ref, atol=1e-9)
