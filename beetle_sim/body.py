@@ -23,13 +23,19 @@ _TOUCH_TYPE, _TOUCH_AFFINITY = 2, 0
 _PRONOTUM_Z_MM = 0.2  # pronotum centre above the thorax centre; assumption
 
 
+MAX_TIMESTEP_S = 0.005
+"""The largest physics timestep accepted: stable with margin (``SimOptions.timestep_s``)."""
+
+
 @dataclass(frozen=True)
 class SimOptions:
     """Numerical and contact settings of the physics (mm, g, s units)."""
 
     timestep_s: float = 0.002
     """Chosen by the convergence study (README "Timestep"): half of it changes speed and yaw
-    rate by < 10 %."""
+    rate by < 10 %. At most ``MAX_TIMESTEP_S``: measured over 5 s at drives (0.6, 0), (0.3, -0.8)
+    and (1, 0), 6 ms stayed finite and 8 ms blew up in two of the three (10 ms in all); the
+    drive map is calibrated at 2 ms only (at 3 ms full drive already walks 18 % slower)."""
     floor_friction: float = 1.0
     """Tarsus on Styrofoam. Assumption: tarsal claws grip the rough foam, so a Coulomb
     coefficient near 1 (no measurement for Z. morio)."""
@@ -53,7 +59,7 @@ class SimOptions:
     solver_iterations: int = 20
 
     def __post_init__(self) -> None:
-        _check("SimOptions.timestep_s", self.timestep_s, 1e-5, 0.01)
+        _check("SimOptions.timestep_s", self.timestep_s, 1e-4, MAX_TIMESTEP_S)
         _check("SimOptions.floor_friction", self.floor_friction, 0.01, 5.0)
         _check("SimOptions.contact_timeconst_s", self.contact_timeconst_s, 1e-4, 0.1)
         _check("SimOptions.servo_kp", self.servo_kp, 1.0, 1e9)

@@ -257,13 +257,21 @@ class Walker:
         return Pose(states[..., 0], pos[..., 0], pos[..., 1], pos[..., 2], quat_heading(states[..., self._quat]))
 
     def walk(self, seconds: float, forward: float, turn: float, chunk_s: float = 1.0) -> Pose:
-        """Walk body 0 for ``seconds`` at a constant drive; poses at every physics step."""
+        """Walk body 0 for ``seconds`` at a constant drive; poses at every physics step.
+
+        The walk ends early if the physics goes unstable (``unstable`` is then set): the poses
+        are those of the chunks before the one that blew up, never what came after."""
         n_total = round(seconds / self.dt)
         chunk = max(1, round(chunk_s / self.dt))
         parts = []
+        first = self.pose_of(self.states[:1])  # the start: what a blow-up in the first chunk leaves
         for start in range(0, n_total, chunk):
             n = min(chunk, n_total - start)
-            parts.append(self.advance(np.full(n, forward), np.full(n, turn)))
+            pose = self.advance(np.full(n, forward), np.full(n, turn))
+            if self.unstable:
+                break
+            parts.append(pose)
+        parts = parts or [first]
         return Pose(*(np.concatenate([getattr(p, f) for p in parts]) for f in Pose.__dataclass_fields__))
 
     def close(self) -> None:

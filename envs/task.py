@@ -152,6 +152,13 @@ class TaskSpec:
         if self.waypoints_mm is not None:
             points = Path(self.waypoints_mm, Arena()).points  # checks the shape and the floor
             object.__setattr__(self, "waypoints_mm", tuple(tuple(float(v) for v in p) for p in points))
+        path, _ = self.paths(Arena())
+        gap = float(np.hypot(*(path.destination_mm - path.origin_mm)))
+        if gap <= self.goal_radius_mm:  # a trial would "succeed" where it starts
+            raise ValueError(
+                f"the path's destination is {gap:.1f} mm from its origin, within goal_radius_mm "
+                f"{self.goal_radius_mm:g}: a trial would end at once (a shorter or closed path)"
+            )
 
     def paths(self, arena: Arena) -> tuple[Path, Path]:
         """The path and its reverse (origin and destination swapped)."""

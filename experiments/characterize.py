@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from beetle_sim import jsonio
 from beetle_sim.beetle import make_beetle
 from beetle_sim.characterization import (
     FREQUENCY_BINS_HZ,
@@ -213,5 +213,5 @@ def run(args: argparse.Namespace) -> dict:
         "unstable": result.unstable,
         "figures": [str(p) for p in plots],
     }
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    (args.out / "summary.json").write_text(jsonio.dumps(summary, indent=1) + "\n")
     return summary

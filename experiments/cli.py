@@ -7,10 +7,10 @@ line of stdout, after the human-readable lines, so scripts can read it with ``ta
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable, Sequence
 
+from beetle_sim import jsonio
 from beetle_sim.experiments import (
     assets_cmd,
     bench,
@@ -68,7 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # long jobs keep what they finished (records, checkpoints)
         parser.exit(130, f"beetle-sim {args.command}: interrupted; rerun the same command to resume\n")
     if args.json:
-        sys.stdout.write(json.dumps(result, sort_keys=True) + "\n")
+        sys.stdout.write(jsonio.dumps(result, sort_keys=True) + "\n")
     return 0
 
 

@@ -21,6 +21,8 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 def run_compare(args: argparse.Namespace) -> dict:
     if len(args.dirs) < 2:
         raise ValueError("compare needs at least two folders")
+    if args.kp is not None and not 0 < args.kp <= 10:  # also refuses NaN
+        raise ValueError(f"--kp must be in (0, 10], got {args.kp}")
     rows = compare(args.dirs, args.kp)
     args.out.mkdir(parents=True, exist_ok=True)
     text = compare_md(rows)

@@ -9,9 +9,9 @@ read by t_update (``beetle-sim compare`` puts it beside other controllers).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
+from beetle_sim import jsonio
 from beetle_sim.controllers.policy import file_sha256, inspect_archive, load_policy
 from beetle_sim.experiments.comparison import summarize
 from beetle_sim.experiments.options import add_backend, add_design, add_workers
@@ -60,5 +60,5 @@ def run_evaluate(args: argparse.Namespace) -> dict:
     print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {len(result['figures'])} figures")
     public = {key: {k: v for k, v in g.items() if not k.startswith("_")} for key, g in groups.items()}
     result.update({**info, "config": config.to_dict(), "by_t_update": public, "algo": meta["algo"]})
-    (args.out / "summary.json").write_text(json.dumps(result, indent=1, default=str) + "\n")
+    (args.out / "summary.json").write_text(jsonio.dumps(result, indent=1) + "\n")
     return result

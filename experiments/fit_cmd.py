@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from beetle_sim.drive_map import load_drive_map
-from beetle_sim.experiments.options import add_workers
+from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, add_workers
 from beetle_sim.fit import fit_with_physics, fitted_values
 from beetle_sim.model_files import assets_dir
 
@@ -27,9 +27,9 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 
 
 def run_fit(args: argparse.Namespace) -> dict:
-    for name, low in (("beetles", 10), ("physics_beetles", 1), ("workers", 1)):
-        if getattr(args, name) < low:
-            raise ValueError(f"--{name.replace('_', '-')} must be >= {low}, got {getattr(args, name)}")
+    for name, low, high in (("beetles", 10, MAX_MONTE_CARLO_BEETLES), ("physics_beetles", 1, 10_000)):
+        if not low <= getattr(args, name) <= high:
+            raise ValueError(f"--{name.replace('_', '-')} must be in [{low}, {high}], got {getattr(args, name)}")
     out = args.out or assets_dir() / "response_fit.json"
     params, report = fit_with_physics(
         load_drive_map(),

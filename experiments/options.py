@@ -4,6 +4,7 @@ config dataclasses and their checks run at parse time, so an error names the fla
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import fields
 
 from beetle_sim.beetle import BACKENDS
@@ -11,6 +12,8 @@ from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.response import ResponseParams
 
 MAX_WORKERS = 64
+MAX_MONTE_CARLO_BEETLES = 100_000
+"""Monte-Carlo beetles of the fit's likelihood at most (memory grows with them)."""
 
 
 def bounded_int(low: int, high: int):
@@ -58,7 +61,10 @@ def parse_vary(items: list[str], flag: str = "--vary") -> list[tuple[str, list[f
         if name not in names:
             raise ValueError(f"{flag} parameter must be a ResponseParams field, got {name!r}")
         try:
-            out.append((name, [float(v) for v in values.split(",") if v]))
+            numbers = [float(v) for v in values.split(",") if v]
         except ValueError as err:
             raise ValueError(f"{flag} values must be numbers, got {values!r}") from err
+        if not numbers or not all(math.isfinite(v) for v in numbers):
+            raise ValueError(f"{flag} {name} needs one or more finite values (PARAM=V1,V2,...), got {values!r}")
+        out.append((name, numbers))
     return out

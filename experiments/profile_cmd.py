@@ -4,12 +4,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import replace
 from pathlib import Path
 
+from beetle_sim import jsonio
 from beetle_sim.characterization import CharacterizationProtocol
-from beetle_sim.experiments.options import parse_vary
+from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, parse_vary
 from beetle_sim.fit import profile_likelihood, stored_realisation
 from beetle_sim.response import ResponseParams
 
@@ -42,8 +42,8 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 
 
 def run_profile(args: argparse.Namespace) -> dict:
-    if args.beetles < 10:
-        raise ValueError(f"--beetles must be >= 10, got {args.beetles}")
+    if not 10 <= args.beetles <= MAX_MONTE_CARLO_BEETLES:
+        raise ValueError(f"--beetles must be in [10, {MAX_MONTE_CARLO_BEETLES}], got {args.beetles}")
     [(name, values)] = parse_vary([args.param], "--param")
     fixed = {}
     for item in parse_vary(args.fixed, "--with"):
@@ -82,7 +82,7 @@ def run_profile(args: argparse.Namespace) -> dict:
         )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "profile.md").write_text("\n".join(lines) + "\n")
-    (args.out / "profile.json").write_text(json.dumps({"param": name, "rows": rows}, indent=1) + "\n")
+    (args.out / "profile.json").write_text(jsonio.dumps({"param": name, "rows": rows}, indent=1) + "\n")
     print("\n".join(lines[-len(rows) - 2 :]))
     print(f"wrote {args.out}/profile.md and profile.json")
     return {"param": name, "rows": [{k: v for k, v in r.items() if k != "cells"} for r in rows]}

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
+from beetle_sim import jsonio
 from beetle_sim.experiments import figures
 from beetle_sim.experiments.options import add_backend
 from beetle_sim.experiments.plotting import pyplot, save
@@ -30,8 +30,10 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 def run_trial_cmd(args: argparse.Namespace) -> dict:
     import numpy as np
 
-    if args.kp <= 0 or args.kp > 10:
+    if not 0 < args.kp <= 10:  # also refuses NaN
         raise ValueError(f"--kp must be in (0, 10], got {args.kp}")
+    if not 0 <= args.beetle_id < 10_000:
+        raise ValueError(f"--beetle-id must be an integer in [0, 9999], got {args.beetle_id}")
     config = SweepConfig(
         beetles=args.beetle_id + 1,
         trials=1,
@@ -50,7 +52,7 @@ def run_trial_cmd(args: argparse.Namespace) -> dict:
         batch.close()
     wall = time.perf_counter() - started
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "trial.json").write_text(json.dumps(record) + "\n")
+    (args.out / "trial.json").write_text(jsonio.dumps(record) + "\n")
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.2))
     xy = np.asarray(record["trajectory_xy"])

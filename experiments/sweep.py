@@ -6,7 +6,9 @@ at once (flushed and fsynced) as one JSON line to its beetle's record file
 ``DIR/records/beetle_NNN.jsonl``; only this process writes them. A beetle's trials run in order,
 because attenuation carries over; every record holds the session state after its trial, so a
 rerun restores it and continues with the next trial, never redoing or losing one. A truncated
-last line (a kill mid-write) is dropped and its trial rerun. ``DIR/sweep.lock`` is held while a
+last line (a kill mid-write) is dropped and its trial rerun; any other damage (a bad line, a
+duplicated or misplaced record, one of another configuration) is refused with the file and line.
+``DIR/sweep.lock`` is held while a
 sweep runs, so two sweeps never write one folder; ``DIR/sweep.json`` holds the configuration and
 version, and a rerun with other arguments refuses it.
 """
@@ -17,11 +19,13 @@ import contextlib
 import fcntl
 import json
 import os
+import shutil
 import time
 from pathlib import Path
 
 from tqdm import tqdm
 
+from beetle_sim import jsonio
 from beetle_sim.experiments.protocol import SweepConfig, TrialBatch, design
 
 MAX_SLOTS = 64
@@ -32,43 +36,96 @@ def record_file(out: Path, beetle: int) -> Path:
     return out / "records" / f"beetle_{beetle:03d}.jsonl"
 
 
-def read_records(path: Path) -> list[dict]:
-    """Complete records of one file, in order; a partial last line is ignored."""
+def read_records(path: Path, beetle: int | None = None, digest: str | None = None) -> list[dict]:
+    """The complete records of one beetle's file, in trial order.
+
+    A last line without its newline is a write cut short (a kill): it is dropped and its trial
+    runs again. Anything else wrong is refused with the file and line: a line that is not a JSON
+    record, a record of another beetle or out of order (a duplicated or pasted line), or with
+    ``digest`` given, one written under another configuration or version.
+    """
     if not path.is_file():
         return []
+    text = path.read_text()
+    lines = text.split("\n")
+    complete = lines[:-1]  # the last piece has no newline after it: empty, or cut short
     records = []
-    for line in path.read_text().splitlines():
+    for number, line in enumerate(complete, start=1):
+        where = f"{path}:{number}"
         try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            break
+            record = json.loads(line)
+            b, trial = record["beetle"], record["trial"]
+        except (json.JSONDecodeError, KeyError, TypeError) as err:
+            raise ValueError(f"{where}: not a trial record ({err}); the file is corrupt: repair or remove it") from None
+        expected = (path_beetle(path) if beetle is None else beetle, len(records))
+        if (b, trial) != expected:
+            raise ValueError(
+                f"{where}: a record of beetle {b} trial {trial} where beetle {expected[0]} trial {expected[1]} "
+                "belongs (a duplicated or misplaced line): remove it, or choose another --out"
+            )
+        if digest is not None and record.get("config_digest") != digest:
+            raise ValueError(
+                f"{where}: written by another configuration or version (digest {record.get('config_digest')}, "
+                f"this sweep {digest}): rerun with the arguments of that sweep, or choose another --out"
+            )
+        records.append(record)
     return records
+
+
+def path_beetle(path: Path) -> int:
+    """The beetle a record file belongs to, from its name (``beetle_NNN.jsonl``)."""
+    try:
+        return int(path.stem.split("_")[-1])
+    except ValueError:
+        raise ValueError(f"{path}: not a beetle record file (beetle_NNN.jsonl)") from None
 
 
 def _repair(path: Path, records: list[dict]) -> None:
     """Rewrite a file that ends in a partial line, keeping its complete records."""
-    text = "".join(json.dumps(r) + "\n" for r in records)
+    text = "".join(jsonio.dumps(r) + "\n" for r in records)
     if path.is_file() and path.read_text() != text:
         path.write_text(text)
 
 
-def prepare(config: SweepConfig, out: Path) -> None:
-    """Create ``out`` for this configuration, or check that it already holds the same one."""
+def _meta(config: SweepConfig) -> dict:
     from beetle_sim import __version__
 
+    return {"config": config.to_dict(), "version": __version__, "digest": config.digest()}
+
+
+def check_folder(config: SweepConfig, out: Path) -> None:
+    """Refuse ``out`` if its ``sweep.json`` belongs to another configuration (or is unreadable)."""
+    meta_path = out / "sweep.json"
+    if not meta_path.is_file():
+        return
+    try:
+        existing = json.loads(meta_path.read_text())
+        digest = existing["digest"]
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise ValueError(f"{meta_path}: not a sweep's metadata ({err}); remove it or choose another --out") from None
+    if digest != config.digest():
+        raise ValueError(
+            f"{out} holds a sweep with other arguments or version ({existing.get('config')}, "
+            f"version {existing.get('version')}); rerun with those, or choose another --out"
+        )
+
+
+def prepare(config: SweepConfig, out: Path) -> None:
+    """Create ``out`` for this configuration, or check that it already holds the same one. The
+    metadata appears whole or not at all (written aside, then linked into place)."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "records").mkdir(exist_ok=True)
-    meta = {"config": config.to_dict(), "version": __version__, "digest": config.digest()}
+    check_folder(config, out)
     meta_path = out / "sweep.json"
-    if meta_path.is_file():
-        existing = json.loads(meta_path.read_text())
-        if existing.get("digest") != meta["digest"]:
-            raise ValueError(
-                f"{out} holds a sweep with other arguments or version ({existing.get('config')}, "
-                f"version {existing.get('version')}); rerun with those, or choose another --out"
-            )
-    else:
-        meta_path.write_text(json.dumps(meta, indent=1) + "\n")
+    if not meta_path.is_file():
+        aside = out / f".sweep.json.{os.getpid()}"
+        aside.write_text(jsonio.dumps(_meta(config), indent=1) + "\n")
+        try:
+            os.link(aside, meta_path)  # fails if another process made it first
+        except FileExistsError:
+            check_folder(config, out)
+        finally:
+            aside.unlink()
 
 
 @contextlib.contextmanager
@@ -83,24 +140,50 @@ def _exclusive(out: Path):
 
 
 def run_sweep(config: SweepConfig, out: Path, workers: int = 2, progress=None) -> list[dict]:
-    """Run (or resume) the sweep into ``out``; return every record, beetle by beetle."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Run (or resume) the sweep into ``out``; return every record, beetle by beetle.
+
+    Everything is checked before anything is written: the folder's metadata, every record (see
+    ``read_records``), and the configuration itself (the batch is built: controller, policy,
+    response parameters), so a refused run leaves the folder as it was."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    created = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ValueError(f"--out {out} cannot be created ({err.strerror})") from None
+    if not os.access(out, os.W_OK):
+        raise ValueError(f"--out {out} is not writable")
+    try:
+        return _run_sweep(config, out, workers, progress)
+    except BaseException:
+        if created and not (out / "sweep.json").exists():  # refused before it began: leave nothing
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _run_sweep(config: SweepConfig, out: Path, workers: int, progress) -> list[dict]:
     with _exclusive(out):
-        prepare(config, out)
-        work, files, finished = [], {}, 0
+        check_folder(config, out)
+        work, files, finished, repairs = [], {}, 0, []
         specs = design(config)
         for b in range(config.beetles):
             path = record_file(out, b)
-            done = read_records(path)[: config.trials]
-            _repair(path, done)
+            done = read_records(path, b, config.digest())
+            if len(done) > config.trials:
+                raise ValueError(f"{path}: {len(done)} records, more than --trials {config.trials}")
+            repairs.append((path, done))
             finished += len(done)
             todo = [s for s in specs if s.beetle == b][len(done) :]
             if todo:
                 work.append((todo, done[-1]["session_after"] if done else None))
+        batch = TrialBatch(config, slots=min(len(work), MAX_SLOTS), threads=workers) if work else None
+        prepare(config, out)
+        for path, done in repairs:
+            _repair(path, done)
         if progress is not None:
             progress(finished)
-        if work:
-            batch = TrialBatch(config, slots=min(len(work), MAX_SLOTS), threads=workers)
+        if batch is not None:
             try:
                 with contextlib.ExitStack() as stack:
 
@@ -109,7 +192,7 @@ def run_sweep(config: SweepConfig, out: Path, workers: int = 2, progress=None) -
                         if b not in files:
                             files[b] = stack.enter_context(record_file(out, b).open("a"))
                         f = files[b]
-                        f.write(json.dumps(record) + "\n")
+                        f.write(jsonio.dumps(record) + "\n")
                         f.flush()
                         os.fsync(f.fileno())
                         if progress is not None:
@@ -124,7 +207,7 @@ def run_sweep(config: SweepConfig, out: Path, workers: int = 2, progress=None) -
 def load_all(config: SweepConfig, out: Path) -> list[dict]:
     records = []
     for b in range(config.beetles):
-        records.extend(read_records(record_file(out, b))[: config.trials])
+        records.extend(read_records(record_file(out, b), b)[: config.trials])
     return records
 
 

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import replace
 from pathlib import Path
 
+from beetle_sim import jsonio
 from beetle_sim.experiments import report
 from beetle_sim.experiments.options import add_backend, add_design, add_workers, parse_vary
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.report import write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
+from beetle_sim.response import load_response_params
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
@@ -37,6 +38,13 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 
 
 def run_sweep_cmd(args: argparse.Namespace) -> dict:
+    # Every --vary value is checked before any sweep runs or any file is written.
+    variants = [(name, value) for name, values in parse_vary(args.vary) for value in values]
+    for name, value in variants:
+        try:
+            load_response_params(**{name: value})
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"--vary {name}={value:g}: {err}") from None
     config = SweepConfig(
         beetles=args.beetles,
         trials=args.trials,
@@ -60,18 +68,17 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
     result.update({**info, "config": config.to_dict()})
 
     sensitivity = []
-    for name, values in parse_vary(args.vary):
-        for value in values:
-            varied = replace(config, response_overrides={name: value})
-            sub_out = args.out / "vary" / f"{name}={value:g}"
-            sub_records, sub_info = one_sweep(varied, sub_out, args.workers)
-            sub = write_sweep_outputs(sub_records, varied, sub_out, sub_info)
-            sensitivity.append({"param": name, "value": value, **sub})
+    for name, value in variants:
+        varied = replace(config, response_overrides={name: value})
+        sub_out = args.out / "vary" / f"{name}={value:g}"
+        sub_records, sub_info = one_sweep(varied, sub_out, args.workers)
+        sub = write_sweep_outputs(sub_records, varied, sub_out, sub_info)
+        sensitivity.append({"param": name, "value": value, **sub})
     if sensitivity:
         base = {"param": "(fitted model)", "value": "", **result}
         (args.out / "sensitivity.md").write_text(report.sensitivity_md([base, *sensitivity]))
         print(f"wrote {args.out}/sensitivity.md")
         keep = ("param", "value", "overall_success_pct", "findings", "exclusions", "outcomes")
         result["sensitivity"] = [{k: s[k] for k in keep} for s in sensitivity]
-    (args.out / "summary.json").write_text(json.dumps(result, indent=1, default=str) + "\n")
+    (args.out / "summary.json").write_text(jsonio.dumps(result, indent=1) + "\n")
     return result

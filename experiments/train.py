@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import get_type_hints
 
+from beetle_sim import jsonio
 from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
 from beetle_sim.envs.sine_path import OBSERVATION
 from beetle_sim.experiments.options import add_backend
@@ -92,6 +93,27 @@ HYPERPARAMETERS = {"ppo": PPOConfig, "a2c": A2CConfig, "sac": SACConfig, "dqn": 
 ACTION_SPACES = {"ppo": ("discrete", "continuous"), "a2c": ("discrete", "continuous"), "sac": ("continuous",)}
 ACTION_SPACES["dqn"] = ("discrete",)
 OFF_POLICY = ("sac", "dqn")
+HYPERPARAMETER_RANGES: dict[str, tuple[float, float]] = {
+    "learning_rate": (1e-8, 1.0),
+    "n_steps": (2, 1_000_000),
+    "batch_size": (2, 1_000_000),  # SB3's PPO needs more than one sample per minibatch
+    "n_epochs": (1, 1000),
+    "gamma": (0.0, 1.0),
+    "gae_lambda": (0.0, 1.0),
+    "clip_range": (1e-6, 10.0),
+    "ent_coef": (0.0, 10.0),
+    "vf_coef": (0.0, 100.0),
+    "max_grad_norm": (1e-6, 1e6),
+    "buffer_size": (1, 100_000_000),
+    "learning_starts": (0, 100_000_000),
+    "tau": (1e-6, 1.0),
+    "train_freq": (1, 1_000_000),
+    "gradient_steps": (1, 10_000),
+    "target_update_interval": (1, 100_000_000),
+    "exploration_fraction": (0.0, 1.0),
+    "exploration_final_eps": (0.0, 1.0),
+}
+"""What ``--set`` accepts for each hyperparameter (a discount above 1 or a zero rollout is refused)."""
 
 
 @dataclass(frozen=True)
@@ -182,8 +204,10 @@ def parse_overrides(algo: str, items: list[str]) -> dict:
             raise ValueError(f"--set {name} must be {wanted}, got {text!r}") from err
         if isinstance(value, tuple) and (not value or min(value) < 1):
             raise ValueError(f"--set {name} must be positive layer widths like 64,64, got {text!r}")
-        if isinstance(value, (int, float)) and not value >= 0:
-            raise ValueError(f"--set {name} must be >= 0, got {text!r}")
+        if isinstance(value, (int, float)):
+            low, high = HYPERPARAMETER_RANGES[name]
+            if not low <= value <= high:  # also refuses NaN
+                raise ValueError(f"--set {name} must be in [{low:g}, {high:g}], got {text!r}")
         out[name] = value
     return out
 
@@ -363,7 +387,7 @@ def _summary(config: TrainConfig, out: Path, steps: int, done_before: int, wall:
         summary["eval_mean_reward"] = data["results"].mean(axis=1).round(3).tolist()
         if "successes" in data and len(data["successes"]):
             summary["eval_success_rate"] = data["successes"].mean(axis=1).round(3).tolist()
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    (out / "summary.json").write_text(jsonio.dumps(summary, indent=1) + "\n")
     return summary
 
 

@@ -17,13 +17,12 @@ own acceptance band is ±2.5° and ±35 % (issue 3).
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import time
 from pathlib import Path
 
 import numpy as np
 
+from beetle_sim import jsonio
 from beetle_sim.beetle import make_beetle
 from beetle_sim.characterization import CharacterizationProtocol, run_characterization
 from beetle_sim.experiments.comparison import summarize
@@ -176,11 +175,7 @@ def run(args: argparse.Namespace) -> dict:
         "all_hold": all(c["holds"] for c in checks),
         "timing": timing,
     }
-    (args.out / "validation.json").write_text(json.dumps(result, indent=1, default=_finite) + "\n")
+    (args.out / "validation.json").write_text(jsonio.dumps(result, indent=1) + "\n")
     print(text)
     print(f"wrote {args.out}/validation.md and validation.json")
     return result
-
-
-def _finite(value):
-    return None if isinstance(value, float) and math.isnan(value) else str(value)

@@ -73,9 +73,18 @@ def run(args: argparse.Namespace) -> dict:
     if not (isinstance(args.seconds, float) and math.isfinite(args.seconds) and 0.1 <= args.seconds <= 3600):
         raise ValueError(f"--seconds must be in [0.1, 3600], got {args.seconds!r}")
     drive = Drive(args.forward, args.turn)
-    walker = Walker(options=SimOptions(timestep_s=args.timestep))
+    try:
+        options = SimOptions(timestep_s=args.timestep)
+    except ValueError as err:
+        raise ValueError(f"--timestep: {err}") from None
+    walker = Walker(options=options)
     walker.reset(seed=args.seed)
     pose = walker.walk(args.seconds, drive.forward, drive.turn)
+    if walker.unstable:  # a blow-up is never a result
+        raise ValueError(
+            f"the physics went unstable after {pose.time_s[-1]:.2f} s (--timestep {args.timestep:g}, drive "
+            f"{drive.forward:g}, {drive.turn:g}); nothing was written"
+        )
     stats = summarize(pose)
     arena = Arena()
     left_floor = bool(np.any(np.abs(pose.x_mm) > arena.length_mm / 2) or np.any(np.abs(pose.y_mm) > arena.width_mm / 2))

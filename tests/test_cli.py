@@ -54,3 +54,25 @@ def test_build_assets_writes_the_exports(tmp_path, capsys):
     main(["build-assets", "--out", str(tmp_path), "--json"])
     result = _last_json(capsys.readouterr().out)
     assert sorted(p.rsplit("/", 1)[-1] for p in result["written"]) == ["beetle.xml", "scene.xml"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "--beetle-id", "-1"], "--beetle-id must be an integer in [0, 9999], got -1"),
+        (["run", "--kp", "nan"], "--kp must be in (0, 10], got nan"),
+        (["compare", "results/sweep_pcontroller", "results/sweep_fixed", "--kp", "nan"], "--kp must be in (0, 10]"),
+        (["profile", "--param", "wander_yaw_sd_deg_s=", "--out", "OUT"], "needs one or more finite values"),
+        (["profile", "--param", "wander_yaw_sd_deg_s=1", "--beetles", "100000000", "--out", "OUT"], "--beetles"),
+        (["fit", "--beetles", "100000000", "--out", "OUT/fit.json"], "--beetles must be in [10, 100000]"),
+        (["train", "--set", "gamma=5", "--out", "OUT"], "--set gamma must be in [0, 1], got '5'"),
+        (["train", "--set", "n_steps=0", "--out", "OUT"], "--set n_steps must be in [2, 1e+06]"),
+    ],
+)
+def test_nonsense_is_refused_naming_the_flag(tmp_path, capsys, argv, message):
+    argv = [a.replace("OUT", str(tmp_path / "out")) for a in argv]
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # refused before anything was written

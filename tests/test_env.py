@@ -255,3 +255,13 @@ def test_readme_documents_every_observation_component():
     readme = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text()
     for k, (name, unit, _) in enumerate(OBSERVATION):
         assert f"| {k} | `{name}` | {unit} |" in readme, name
+
+
+@pytest.mark.parametrize(
+    "waypoints",
+    [[[0.0, 0.0], [30.0, 0.0]], [[0.0, 0.0], [200.0, 0.0], [200.0, 150.0], [0.0, 10.0]]],
+    ids=["shorter than the goal radius", "closed"],
+)
+def test_a_path_that_would_succeed_at_once_is_refused(waypoints):
+    with pytest.raises(ValueError, match="within goal_radius_mm 40: a trial would end at once"):
+        SinePathEnv(backend="reduced", waypoints_mm=waypoints)

@@ -223,3 +223,83 @@ def test_a_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path):
     out.mkdir()
     with _exclusive(out), pytest.raises(ValueError, match="another sweep is running"):
         run_sweep(SweepConfig(beetles=1, trials=1, backend="reduced"), out, workers=1)
+
+
+def _strict_json(text: str):
+    """Parse as JSON proper: bare NaN or Infinity are refused."""
+
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+TINY = ["sweep", "--beetles", "1", "--trials", "2", "--backend", "reduced", "--workers", "1"]
+
+
+def _refusal(capsys, argv) -> str:
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code != 0
+    return capsys.readouterr().err
+
+
+def test_a_duplicated_record_line_is_refused_by_file_and_line(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    main([*TINY, "--out", str(out)])
+    path = record_file(out, 0)
+    first = path.read_text().splitlines()[0]
+    path.write_text(first + "\n" + path.read_text())  # trial 0 twice: the table would count it twice
+    err = _refusal(capsys, [*TINY, "--out", str(out)])
+    assert f"{path}:2" in err and "duplicated or misplaced" in err
+
+
+def test_records_of_another_configuration_are_refused_without_the_metadata(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    main([*TINY, "--out", str(out)])
+    (out / "sweep.json").unlink()
+    err = _refusal(capsys, [*TINY, "--seed", "5", "--out", str(out)])
+    assert f"{record_file(out, 0)}:1" in err and "another configuration" in err
+
+
+def test_a_bad_line_mid_file_is_refused_not_dropped_with_what_follows(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    main([*TINY, "--out", str(out)])
+    path = record_file(out, 0)
+    lines = path.read_text().splitlines()
+    path.write_text(lines[0][:-5] + "\n" + lines[1] + "\n")
+    err = _refusal(capsys, [*TINY, "--out", str(out)])
+    assert f"{path}:1" in err and "corrupt" in err
+    assert path.read_text().count("\n") == 2  # nothing rewritten
+
+
+def test_a_refused_sweep_leaves_no_folder_behind(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    err = _refusal(capsys, [*TINY, "--vary", "wander_yaw_sd_deg_s=8,-5", "--out", str(out)])
+    assert "--vary wander_yaw_sd_deg_s=-5" in err and "[0.0, 200.0]" in err
+    assert not out.exists()
+    _refusal(capsys, [*TINY, "--vary", "no_such_param=1", "--out", str(out)])
+    assert not out.exists()
+    (tmp_path / "a_file").write_text("")
+    assert "is a file" in _refusal(capsys, [*TINY, "--out", str(tmp_path / "a_file")])
+
+
+def test_sweep_outputs_are_strict_json(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    main([*TINY, "--out", str(out), "--json"])  # one beetle: the per-pair statistics are undefined
+    printed = capsys.readouterr().out.strip().splitlines()[-1]
+    for text in (printed, (out / "summary.json").read_text(), (out / "sweep.json").read_text()):
+        _strict_json(text)
+    assert "NaN" not in (out / "summary.json").read_text()
+    assert any(v is None for v in _flatten(_strict_json(printed)))  # undefined figures are null
+
+
+def _flatten(value):
+    if isinstance(value, dict):
+        for v in value.values():
+            yield from _flatten(v)
+    elif isinstance(value, list):
+        for v in value:
+            yield from _flatten(v)
+    else:
+        yield value

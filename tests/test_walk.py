@@ -130,3 +130,41 @@ def test_cpg_locks_into_a_tripod_from_perturbed_phases():
 def test_bad_drive_and_gait_values_raise(build, field):
     with pytest.raises(ValueError, match=field):
         build()
+
+
+def test_a_timestep_past_the_stable_bound_is_refused_by_name(capsys):
+    from beetle_sim.experiments.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["walk", "--seconds", "1", "--timestep", "0.008"])
+    err = capsys.readouterr().err
+    assert "--timestep" in err and "0.005" in err and "0.008" in err
+
+
+def _blowing_up(walker: Walker) -> Walker:
+    """A walker stepped past its stable timestep (the options refuse it, so set on the model)."""
+    walker.model.opt.timestep = 0.012
+    return walker
+
+
+def test_a_walk_that_blows_up_stops_and_says_so():
+    walker = _blowing_up(Walker())
+    walker.reset(seed=0)
+    pose = walker.walk(10.0, 0.3, -0.8)
+    assert walker.unstable
+    assert len(pose.time_s) < round(10.0 / walker.dt)  # it stopped at the blow-up
+    assert np.all(np.isfinite(pose.x_mm)) and np.all(np.diff(pose.time_s) > 0)  # nothing after it
+
+
+def test_an_env_whose_body_blows_up_ends_as_unstable():
+    from beetle_sim.envs.sine_path import SinePathEnv
+
+    env = SinePathEnv(action_type="continuous")
+    _blowing_up(env.beetle.walker)
+    obs, _ = env.reset(seed=0)
+    for _ in range(60):
+        obs, _, terminated, truncated, info = env.step(np.array([0.8, 0.0], dtype=np.float32))
+        assert np.all(np.isfinite(obs))
+        if terminated or truncated:
+            break
+    assert terminated and info["outcome"] == "unstable" and info["unstable"]
