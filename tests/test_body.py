@@ -139,7 +139,7 @@ def test_stroke_envelope_stays_within_reach():
         (lambda: Anatomy(abdomen_half_mm=(6.0, 0.0, 2.0)), r"abdomen_half_mm\[y\]", "got 0.0"),
         (lambda: Anatomy(mass_fraction={"head": 1.0}), "mass_fraction", "keys"),
         (lambda: Anatomy(payload="jetpack"), "jetpack", "not a valid Payload"),
-        (lambda: SimOptions(timestep_s=0.5), "timestep_s", r"\[1e-05, 0.01\]"),
+        (lambda: SimOptions(timestep_s=0.5), "timestep_s", r"\[0.0001, 0.005\]"),
         (lambda: SimOptions(floor_friction=-1.0), "floor_friction", "got -1.0"),
     ],
 )
