@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import time
@@ -236,12 +237,37 @@ class _EnvFactory:
 
 
 def latest_checkpoint(out: Path, algo: str) -> tuple[Path, int] | None:
-    best = None
+    """The newest checkpoint whose archive is whole; newer ones that are not (a crash mid-save of
+    an older beetle-sim, a disk filling up) are skipped with a warning."""
+    found = []
     for path in (out / "checkpoints").glob(f"{algo}_*_steps.zip"):
         match = re.fullmatch(rf"{algo}_(\d+)_steps\.zip", path.name)
-        if match and (best is None or int(match.group(1)) > best[1]):
-            best = (path, int(match.group(1)))
-    return best
+        if match:
+            found.append((path, int(match.group(1))))
+    for path, steps in sorted(found, key=lambda item: -item[1]):
+        try:
+            with zipfile.ZipFile(path) as archive:
+                # A cut archive can still open as the torch zip nested inside it: require SB3's entries.
+                if {"data", "policy.pth"} <= set(archive.namelist()) and archive.testzip() is None:
+                    return path, steps
+        except (zipfile.BadZipFile, OSError, EOFError):
+            pass
+        print(f"warning: checkpoint {path} is damaged; resuming from an older one", file=sys.stderr)
+    return None
+
+
+def save_checkpoint(model, out: Path, algo: str, steps: int) -> None:
+    """Save a checkpoint so that it appears whole or not at all: each file is written under a
+    partial name and renamed into place, the replay buffer (off-policy) before the model."""
+    folder = out / "checkpoints"
+    folder.mkdir(parents=True, exist_ok=True)
+    if algo in OFF_POLICY and getattr(model, "replay_buffer", None) is not None:
+        buffer = folder / f"{algo}_replay_buffer_{steps}_steps.pkl"
+        model.save_replay_buffer(str(buffer.with_suffix(".partial.pkl")))
+        os.replace(buffer.with_suffix(".partial.pkl"), buffer)
+    path = folder / f"{algo}_{steps}_steps.zip"
+    model.save(str(path.with_suffix(".partial.zip")))
+    os.replace(path.with_suffix(".partial.zip"), path)
 
 
 def add_meta(path: Path, config: TrainConfig) -> None:
@@ -273,10 +299,23 @@ def prepare(config: TrainConfig, out: Path, command: str) -> None:
     path.write_text(json.dumps({**record, "timesteps": config.timesteps, "command": command}, indent=1) + "\n")
 
 
+def _atomic_checkpoints(every: int, out: Path, algo: str):
+    """SB3's checkpoint callback, saving through ``save_checkpoint``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class AtomicCheckpoints(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % every == 0:
+                save_checkpoint(self.model, out, algo, self.num_timesteps)
+            return True
+
+    return AtomicCheckpoints()
+
+
 def train(config: TrainConfig, out: Path, progress_bar: bool = False, command: str = "") -> dict:
     """Train (or resume training) into ``out``; returns a summary."""
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -322,12 +361,7 @@ def train(config: TrainConfig, out: Path, progress_bar: bool = False, command: s
                     **algorithm_kwargs(config.hyper()))  # fmt: skip
     callbacks = CallbackList(
         [
-            CheckpointCallback(
-                save_freq=max(config.checkpoint_every // config.envs, 1),
-                save_path=str(out / "checkpoints"),
-                name_prefix=config.algo,
-                save_replay_buffer=config.algo in OFF_POLICY,
-            ),
+            _atomic_checkpoints(max(config.checkpoint_every // config.envs, 1), out, config.algo),
             EvalCallback(
                 eval_env,
                 n_eval_episodes=config.eval_episodes,
@@ -351,10 +385,7 @@ def train(config: TrainConfig, out: Path, progress_bar: bool = False, command: s
                 progress_bar=progress_bar,
             )
     except KeyboardInterrupt:  # keep what was learnt: the rerun resumes from here
-        steps = model.num_timesteps
-        model.save(out / "checkpoints" / f"{config.algo}_{steps}_steps.zip")
-        if config.algo in OFF_POLICY:
-            model.save_replay_buffer(out / "checkpoints" / f"{config.algo}_replay_buffer_{steps}_steps.pkl")
+        save_checkpoint(model, out, config.algo, model.num_timesteps)
         env.close()
         raise
     wall = time.perf_counter() - started

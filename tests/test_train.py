@@ -177,3 +177,16 @@ def test_shipped_ppo_reaches_the_p_controller_on_the_physics(tmp_path, capsys):
     main(["compare", str(tmp_path / "pc"), str(tmp_path / "ev"), "--kp", "0.5", "--out", str(tmp_path / "c"), "--json"])
     rows = {(r["controller"].split()[0], r["t_update_s"]): r for r in _json(capsys)["rows"]}
     assert rows[("policy", "1.0")]["success_rate_pct"] >= rows[("pcontroller", "1.0")]["success_rate_pct"]
+
+
+def test_a_damaged_newest_checkpoint_resumes_from_the_one_before(tmp_path, capsys):
+    out = tmp_path / "ppo"
+    main(["train", "--algo", "ppo", "--timesteps", "512", *TINY_RUN, *TINY_PPO, "--out", str(out), "--json"])
+    _json(capsys)
+    newest = out / "checkpoints" / "ppo_512_steps.zip"
+    newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])  # a crash mid-save
+    main(["train", "--algo", "ppo", "--timesteps", "768", *TINY_RUN, *TINY_PPO, "--out", str(out), "--json"])
+    captured = capsys.readouterr()
+    assert json.loads(captured.out.strip().splitlines()[-1])["resumed_from"] == 256
+    assert f"checkpoint {newest} is damaged" in captured.err
+    assert not list((out / "checkpoints").glob("*.partial.*"))  # saves land whole, under their names
