@@ -1,11 +1,13 @@
 """A trained stable-baselines3 policy as a controller, and the checks before loading one.
 
-Only load policy files you trust. A stable-baselines3 archive is a zip whose ``data`` entry holds
-cloudpickled Python objects, and unpickling runs whatever code the file's author put there.
-``load_policy`` refuses anything that is not such an archive before stable-baselines3 reads it,
-and replaces the pickled learning-rate and exploration schedules (which acting never needs) with
-constants, but the policy class itself is still unpickled: the archive must come from a source
-you would run code from (your own ``beetle-sim train``, or ``assets/policies`` of this project).
+A stable-baselines3 archive is a zip whose ``data`` entry holds cloudpickled Python objects
+(spaces, the policy class, schedules, buffers), and unpickling runs whatever code the file's
+author put there. ``load_policy`` unpickles none of them: every ``:serialized:`` entry of ``data``
+gets a replacement built here (the task's spaces, the algorithm's own ``MlpPolicy`` class and
+buffer class, constant schedules, empty episode buffers) through stable-baselines3's
+``custom_objects``, an entry it has no replacement for is refused, and the network weights are
+read by stable-baselines3 with ``torch.load(weights_only=True)``. What a file still decides is
+the weights, the network sizes and the plain JSON settings; prefer files from a source you trust.
 """
 
 from __future__ import annotations
@@ -23,7 +25,9 @@ ALGORITHMS = ("ppo", "a2c", "sac", "dqn")
 META_ENTRY = "beetle_sim.json"
 """An extra archive entry ``beetle-sim train`` adds: algorithm, action space, observation names.
 stable-baselines3 ignores entries that are not ``data`` or ``*.pth``."""
-_CONSTANT_SCHEDULES = ("learning_rate", "lr_schedule", "clip_range", "exploration_schedule")
+_CONSTANT_SCHEDULES = ("learning_rate", "lr_schedule", "clip_range", "clip_range_vf", "exploration_schedule")
+_EMPTY = ("_last_obs", "_last_original_obs", "_last_episode_starts", "action_noise")
+"""Training state acting never reads: loaded as None."""
 
 
 def algorithm_class(name: str):
@@ -84,8 +88,7 @@ def load_policy(path: str | Path, expected_sha256: str = ""):
     meta = inspect_archive(path)
     if expected_sha256 and file_sha256(path) != expected_sha256:
         raise ValueError(f"policy file {path} changed since this run started (sha256 differs); use another --out")
-    custom = dict.fromkeys(_CONSTANT_SCHEDULES, _constant_zero)
-    custom["learning_rate"] = 0.0
+    custom = _replacements(path, meta)
     model = algorithm_class(meta["algo"]).load(str(path), device="cpu", custom_objects=custom)
     if model.observation_space.shape != (len(OBSERVATION),):
         raise ValueError(
@@ -104,6 +107,84 @@ def load_policy(path: str | Path, expected_sha256: str = ""):
 
 def _constant_zero(_progress: float) -> float:
     return 0.0
+
+
+def _replacements(path: str | Path, meta: dict) -> dict:
+    """A replacement for every pickled entry of the archive's ``data``, so none is unpickled."""
+    from collections import deque
+
+    from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
+    from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
+
+    from beetle_sim.envs.task import TaskSpec
+
+    with zipfile.ZipFile(path) as archive:
+        data = json.loads(archive.read("data"))
+    pickled = sorted(k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v)
+    action_type = meta.get("action_type") or _action_type_of(data.get("action_space"))
+    if action_type not in ("discrete", "continuous"):
+        raise ValueError(f"policy file {path}: action space must be Discrete(16) or Box(2) of the task")
+    spec = TaskSpec(action_type=action_type)
+    known = {
+        "observation_space": spec.observation_space,
+        "action_space": spec.action_space,
+        "policy_class": algorithm_class(meta["algo"]).policy_aliases["MlpPolicy"],
+        "rollout_buffer_class": RolloutBuffer,
+        "replay_buffer_class": ReplayBuffer,
+        "ep_info_buffer": deque(maxlen=100),
+        "ep_success_buffer": deque(maxlen=100),
+        **dict.fromkeys(_CONSTANT_SCHEDULES, _constant_zero),
+        **dict.fromkeys(_EMPTY),
+        "learning_rate": 0.0,
+        "train_freq": TrainFreq(1, TrainFrequencyUnit.STEP),  # training state: acting never reads it
+    }
+    if "policy_kwargs" in pickled:
+        known["policy_kwargs"] = _policy_kwargs(path, data["policy_kwargs"])
+    unknown = [k for k in pickled if k not in known]
+    if unknown:
+        raise ValueError(
+            f"policy file {path}: pickled entries {', '.join(unknown)} in 'data' would run code on loading; "
+            "refused (beetle-sim loads no pickled object)"
+        )
+    return {k: known[k] for k in pickled}
+
+
+def _policy_kwargs(path, stored: dict) -> dict:
+    """The policy's keyword arguments rebuilt from the readable copy SB3 stores beside the pickle:
+    plain JSON values, and classes only from a short list of torch's, by name."""
+    import torch
+
+    classes = {
+        "<class 'torch.optim.adam.Adam'>": torch.optim.Adam,
+        "<class 'torch.optim.rmsprop.RMSprop'>": torch.optim.RMSprop,
+        "<class 'torch.nn.modules.activation.Tanh'>": torch.nn.Tanh,
+        "<class 'torch.nn.modules.activation.ReLU'>": torch.nn.ReLU,
+    }
+    out = {}
+    for key, value in stored.items():
+        if key in (":type:", ":serialized:"):
+            continue
+        if key in ("optimizer_class", "activation_fn"):
+            if value not in classes:
+                raise ValueError(f"policy file {path}: policy_kwargs {key} {value} is not one beetle-sim loads")
+            out[key] = classes[value]
+        elif isinstance(value, str) and value.startswith("<"):
+            raise ValueError(f"policy file {path}: policy_kwargs {key} holds an object ({value}); refused")
+        else:
+            out[key] = value
+    return out
+
+
+def _action_type_of(space: dict | None) -> str | None:
+    """The task's action type from a pickled space's readable fields (its ``:type:`` and size)."""
+    if not isinstance(space, dict):
+        return None
+    kind = str(space.get(":type:", ""))
+    if "Discrete" in kind and str(space.get("n")) == str(2 + 2 * len(DISCRETE_FREQUENCIES_HZ)):
+        return "discrete"
+    if "Box" in kind and list(space.get("_shape", [])) == [2]:
+        return "continuous"
+    return None
 
 
 class PolicyController:

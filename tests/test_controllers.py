@@ -75,3 +75,55 @@ def test_baselines(straight):
     assert all(np.array_equal(a.act(None), b.act(None)) for _ in range(10))
     with pytest.raises(ValueError, match=r"PController\.kp"):
         PController(straight, kp=-1.0)
+
+
+class _Payload:
+    """Unpickling this touches a file: the stand-in for code an archive's author runs on you."""
+
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (type(self.marker).touch, (self.marker,))
+
+
+def _poisoned(tmp_path, key: str):
+    import base64
+    import json
+    import pickle
+    import zipfile
+
+    from beetle_sim.model_files import assets_dir
+
+    marker = tmp_path / f"ran_{key}"
+    source, target = assets_dir() / "policies" / "ppo_sine_path.zip", tmp_path / f"poisoned_{key}.zip"
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(target, "w") as dst:
+        for name in src.namelist():
+            content = src.read(name)
+            if name == "data":
+                data = json.loads(content)
+                entry = dict(data.get(key, {":type:": "<class 'object'>"}))
+                entry[":serialized:"] = base64.b64encode(pickle.dumps(_Payload(marker))).decode()
+                data[key] = entry
+                content = json.dumps(data).encode()
+            dst.writestr(name, content)
+    return target, marker
+
+
+@pytest.mark.parametrize("key", ["observation_space", "policy_class", "ep_info_buffer", "lr_schedule"])
+def test_a_policy_archive_runs_none_of_its_pickles(tmp_path, key):
+    from beetle_sim.controllers.policy import PolicyController
+
+    archive, marker = _poisoned(tmp_path, key)
+    controller = PolicyController(archive)
+    assert controller.action_type == "discrete"
+    assert not marker.exists()  # loaded, and the payload never ran
+
+
+def test_a_policy_archive_with_an_unknown_pickle_is_refused(tmp_path):
+    from beetle_sim.controllers.policy import PolicyController
+
+    archive, marker = _poisoned(tmp_path, "surprise")
+    with pytest.raises(ValueError, match=r"pickled entries surprise .* refused"):
+        PolicyController(archive)
+    assert not marker.exists()
