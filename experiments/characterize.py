@@ -27,7 +27,7 @@ from beetle_sim.characterization import (
     CharacterizationResult,
     run_characterization,
 )
-from beetle_sim.experiments.options import add_backend, add_workers
+from beetle_sim.experiments.options import add_backend, add_workers, output_folder
 from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.reference import load_table_s1
 
@@ -42,7 +42,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--population", type=int, default=0, help="population seed: which beetles")
     add_workers(p, "processes (beetles run in parallel)")
     add_backend(p)
-    p.add_argument("--out", type=Path, default=Path("out/characterize"), help="output folder")
+    p.add_argument("--out", type=output_folder, default=Path("out/characterize"), help="output folder")
     p.set_defaults(run=run)
 
 

@@ -65,6 +65,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = run(args)
     except ValueError as err:  # bad input: a clear message, no traceback
         parser.exit(2, f"beetle-sim {args.command}: error: {err}\n")
+    except OSError as err:  # a file or folder that cannot be read or written: say which
+        where = f" {err.filename}:" if err.filename else ""
+        parser.exit(2, f"beetle-sim {args.command}: error:{where} {err.strerror or err}\n")
     except KeyboardInterrupt:  # long jobs keep what they finished (records, checkpoints)
         parser.exit(130, f"beetle-sim {args.command}: interrupted; rerun the same command to resume\n")
     if args.json:

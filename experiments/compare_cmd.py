@@ -7,6 +7,7 @@ import csv
 from pathlib import Path
 
 from beetle_sim.experiments.comparison import compare
+from beetle_sim.experiments.options import output_folder
 from beetle_sim.experiments.report import compare_md
 
 
@@ -14,7 +15,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     c = sub.add_parser("compare", parents=[common], help="controllers side by side, from sweep/evaluate folders")
     c.add_argument("dirs", type=Path, nargs="+", help="sweep or evaluate output folders; the first is the reference")
     c.add_argument("--kp", type=float, default=None, help="keep only this Kp's trials of controllers that use Kp")
-    c.add_argument("--out", type=Path, default=Path("out/compare"))
+    c.add_argument("--out", type=output_folder, default=Path("out/compare"))
     c.set_defaults(run=run_compare)
 
 

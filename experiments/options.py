@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from dataclasses import fields
+from pathlib import Path
 
 from beetle_sim.beetle import BACKENDS
 from beetle_sim.experiments.protocol import SweepConfig
@@ -29,6 +31,35 @@ def bounded_int(low: int, high: int):
         return value
 
     return parse
+
+
+def _nearest_existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def output_folder(text: str) -> Path:
+    """An argparse type: a folder to write into (made if missing), refused at parse time if it is
+    a file or it, or the nearest existing folder above it, is not writable."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    existing = _nearest_existing(path.absolute())
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} cannot be made: {existing} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text} is not writable ({existing})")
+    return path
+
+
+def output_file(text: str) -> Path:
+    """An argparse type: a file to write, refused at parse time if it is a folder or cannot be made."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a folder, not a file")
+    output_folder(str(path.parent))
+    return path
 
 
 def add_workers(parser: argparse.ArgumentParser, what: str = "cores the beetles' bodies step on") -> None:

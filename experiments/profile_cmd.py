@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
-from pathlib import Path
 
 from beetle_sim import jsonio
 from beetle_sim.characterization import CharacterizationProtocol
-from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, parse_vary
+from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, output_folder, parse_vary
 from beetle_sim.fit import profile_likelihood, stored_realisation
 from beetle_sim.response import ResponseParams
 
@@ -37,7 +36,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         default=None,
         help="seconds after onset over which a turning angle is measured (default: the characterisation's 0.6)",
     )
-    q.add_argument("--out", type=Path, required=True)
+    q.add_argument("--out", type=output_folder, required=True)
     q.set_defaults(run=run_profile)
 
 

@@ -7,15 +7,17 @@ from pathlib import Path
 
 import numpy as np
 
+from beetle_sim.experiments.options import bounded_int, output_file
+
 CONTROLLERS = ("none", "random")
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("render", parents=[common], help="record one trial of the sine-path task as MP4")
-    p.add_argument("--out", type=Path, default=Path("out/trial.mp4"), help="video file to write")
+    p.add_argument("--out", type=output_file, default=Path("out/trial.mp4"), help="video file to write")
     p.add_argument("--controller", default="none", help=f"one of {', '.join(CONTROLLERS)}")
     p.add_argument("--beetle-id", type=int, default=0)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=bounded_int(0, 2**63 - 1), default=0)
     p.add_argument("--t-update", type=float, default=1.0, help="seconds between decisions")
     p.add_argument("--max-time", type=float, default=300.0, help="trial time limit, s")
     p.add_argument("--fps", type=int, default=20)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from beetle_sim import jsonio
 from beetle_sim.experiments import figures
-from beetle_sim.experiments.options import add_backend
+from beetle_sim.experiments.options import add_backend, output_folder
 from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.experiments.protocol import SweepConfig, TrialBatch, TrialSpec
 
@@ -23,7 +23,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     r.add_argument("--reverse", action="store_true", help="run from the destination to the origin")
     r.add_argument("--policy", default="", help="a trusted stable-baselines3 .zip, for --controller policy")
     add_backend(r)
-    r.add_argument("--out", type=Path, default=Path("out/run"))
+    r.add_argument("--out", type=output_folder, default=Path("out/run"))
     r.set_defaults(run=run_trial_cmd)
 
 

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
-from pathlib import Path
 
 from beetle_sim import jsonio
 from beetle_sim.experiments import report
-from beetle_sim.experiments.options import add_backend, add_design, add_workers, parse_vary
+from beetle_sim.experiments.options import add_backend, add_design, add_workers, output_folder, parse_vary
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.report import write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
@@ -33,7 +32,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         metavar="PARAM=V1,V2",
         help="sensitivity: rerun the sweep with a response parameter set to each value",
     )
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=output_folder, required=True)
     p.set_defaults(run=run_sweep_cmd)
 
 

@@ -30,7 +30,7 @@ from typing import get_type_hints
 from beetle_sim import jsonio
 from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
 from beetle_sim.envs.sine_path import OBSERVATION
-from beetle_sim.experiments.options import add_backend
+from beetle_sim.experiments.options import add_backend, output_folder
 
 
 @dataclass(frozen=True)
@@ -445,7 +445,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None, help="show a progress bar")
     bar.add_argument("--no-progress", dest="progress", action="store_false")
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=output_folder, required=True)
     p.set_defaults(run=run)
 
 

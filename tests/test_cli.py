@@ -76,3 +76,35 @@ def test_nonsense_is_refused_naming_the_flag(tmp_path, capsys, argv, message):
     assert exit_info.value.code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "out").exists()  # refused before anything was written
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run"],
+        ["walk", "--seconds", "1"],
+        ["sweep"],
+        ["evaluate", "--policy", "assets/policies/ppo_sine_path.zip"],
+        ["characterize"],
+        ["train"],
+        ["profile", "--param", "wander_yaw_sd_deg_s=1"],
+        ["validate-reduced"],
+        ["compare", "results/sweep_pcontroller", "results/sweep_fixed"],
+    ],
+    ids=lambda argv: argv[0],
+)
+def test_an_out_that_is_a_file_is_refused_in_one_line(tmp_path, capsys, argv):
+    target = tmp_path / "a_file"
+    target.write_text("keep me")
+    with pytest.raises(SystemExit) as exit_info:
+        main([*argv, "--out", str(target)])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --out: {target} is a file, not a folder" in err and "Traceback" not in err
+    assert target.read_text() == "keep me"
+
+
+def test_render_refuses_a_negative_seed_by_name(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["render", "--seed", "-1", "--out", str(tmp_path / "t.mp4")])
+    assert "argument --seed: must be an integer in [0," in capsys.readouterr().err
