@@ -25,7 +25,14 @@ from beetle_sim.walker import Pose, Walker, summarize
 __version__ = "0.1.0"
 
 # Registered by name only: the task layer is imported when an env is made, not here.
-gymnasium.register(id="BeetleSim/SinePath-v0", entry_point="beetle_sim.envs.sine_path:SinePathEnv")
+# Registered in the continuous action space, the paper's controller's (any 10-40 Hz, whole hertz
+# included): `gym.make("BeetleSim/SinePath-v0")` and `PController` work together as they come.
+# `SinePathEnv()` itself, and the RL tools, default to the discrete space (16 actions).
+gymnasium.register(
+    id="BeetleSim/SinePath-v0",
+    entry_point="beetle_sim.envs.sine_path:SinePathEnv",
+    kwargs={"action_type": "continuous"},
+)
 
 __all__ = [
     "CPG",

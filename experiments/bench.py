@@ -144,7 +144,7 @@ def run_batched_physics(seconds: float, repeats: int) -> dict:
     from beetle_sim.envs.batched import BatchedPhysicsEnv
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    env = BatchedPhysicsEnv(num_envs=PHYSICS_BATCH, t_updates=(1.0,), population_seed=0)
+    env = BatchedPhysicsEnv(num_envs=PHYSICS_BATCH, t_updates=(1.0,), population_seed=0, action_type="discrete")
     walker = Walker(num_bodies=PHYSICS_BATCH)
     n = round(seconds / walker.dt)
     starts, controls = [], []
@@ -192,11 +192,11 @@ def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
     mujoco.mj_getState(walker.model, walker.data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     control = walker.controls(np.full(n, BENCH_DRIVE.forward), np.full(n, BENCH_DRIVE.turn))
     _time_walk(walker, min(seconds, 1.0))  # warm caches and allocations before timing
-    env = SinePathEnv(t_update=1.0)
+    env = SinePathEnv(t_update=1.0, action_type="discrete")  # seeded random actions of the 16
     _time_env(env, 2.0)
-    reduced = SinePathEnv(t_update=1.0, backend="reduced")
+    reduced = SinePathEnv(t_update=1.0, backend="reduced", action_type="discrete")
     _time_env(reduced, 2.0)
-    batched = BatchedReducedEnv(num_envs=BATCH_ENVS, t_updates=(1.0,), population_seed=0)
+    batched = BatchedReducedEnv(num_envs=BATCH_ENVS, t_updates=(1.0,), population_seed=0, action_type="discrete")
     _time_batched(batched, 2.0 * BATCH_ENVS)
 
     bare, walk, env_rtf, env_sps, reduced_rtf, single_rtf = [], [], [], [], [], []

@@ -265,3 +265,18 @@ def test_readme_documents_every_observation_component():
 def test_a_path_that_would_succeed_at_once_is_refused(waypoints):
     with pytest.raises(ValueError, match="within goal_radius_mm 40: a trial would end at once"):
         SinePathEnv(backend="reduced", waypoints_mm=waypoints)
+
+
+def test_the_registered_env_runs_the_papers_controller_as_it_comes():
+    """``gym.make`` with no arguments and the shipped P-controller work together."""
+    from beetle_sim.controllers import PController
+
+    env = gym.make(ENV_ID, backend="reduced")
+    controller = PController(env.unwrapped.path, kp=0.5)
+    obs, _ = env.reset(seed=0)
+    controller.reset()
+    for _ in range(40):
+        obs, _, terminated, truncated, info = env.step(controller.act(obs))
+        if terminated or truncated:
+            break
+    assert info["stimulus"]["kind"] in ("antenna", "elytra", "none") and env.unwrapped.action_type == "continuous"
