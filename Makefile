@@ -20,8 +20,13 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -e ".[dev]"
 	touch $@
 
+# A short replication on the physics (6 beetles x 3 trials: Table S2 beside the paper's, the
+# trajectory figures) and one P-controlled trial's video, in about a minute.
 demo: $(STAMP)
-	$(BIN)/beetle-sim run --controller pcontroller --kp 0.5 --t-update 1.0 --beetle-id 0 --seed 0 --out demo/run
+	$(BIN)/beetle-sim sweep --beetles 6 --trials 3 --out demo/sweep
+	$(BIN)/beetle-sim render --controller pcontroller --fps 10 --out demo/trial.mp4
+	@echo "demo: demo/sweep/report.md (Table S2, findings, figures) and demo/trial.mp4."
+	@echo "next: make sweep (the paper's 19 beetles x 12 trials, ~2 min), beetle-sim --help, README.md"
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest

@@ -9,13 +9,13 @@ import numpy as np
 
 from beetle_sim.experiments.options import bounded_int, output_file
 
-CONTROLLERS = ("none", "random")
+CONTROLLERS = ("pcontroller", "none", "random")
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("render", parents=[common], help="record one trial of the sine-path task as MP4")
     p.add_argument("--out", type=output_file, default=Path("out/trial.mp4"), help="video file to write")
-    p.add_argument("--controller", default="none", help=f"one of {', '.join(CONTROLLERS)}")
+    p.add_argument("--controller", default="none", help=f"one of {', '.join(CONTROLLERS)} (pcontroller: Kp 0.5)")
     p.add_argument("--beetle-id", type=int, default=0)
     p.add_argument("--seed", type=bounded_int(0, 2**63 - 1), default=0)
     p.add_argument("--t-update", type=float, default=1.0, help="seconds between decisions")
@@ -26,6 +26,12 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 
 def make_policy(name: str, env, seed: int):
     """A policy ``obs -> action`` for the named controller."""
+    if name == "pcontroller":
+        from beetle_sim.controllers import PController
+
+        controller = PController(env.path, kp=0.5)
+        controller.reset()
+        return controller.act
     if name == "none":
         none = 0 if env.action_type == "discrete" else np.zeros(2, dtype=np.float32)
         return lambda obs: none
@@ -44,7 +50,12 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--fps must be in [1, 120], got {args.fps}")
     if args.out.suffix.lower() != ".mp4":
         raise ValueError(f"--out must name an .mp4 file, got {str(args.out)!r}")
-    env = SinePathEnv(t_update=args.t_update, max_time_s=args.max_time, render_mode="rgb_array")
+    if args.controller not in CONTROLLERS:
+        raise ValueError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {args.controller!r}")
+    action_type = "continuous" if args.controller == "pcontroller" else "discrete"
+    env = SinePathEnv(
+        t_update=args.t_update, max_time_s=args.max_time, render_mode="rgb_array", action_type=action_type
+    )
     policy = make_policy(args.controller, env, args.seed)
     result = record_mp4(env, policy, args.out, fps=args.fps, seed=args.seed, options={"beetle_id": args.beetle_id})
     env.close()

@@ -65,6 +65,23 @@ def comparison_md(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def table_s2_text(rows: list[dict]) -> str:
+    """Table S2's headline columns, simulated beside the paper's, for a terminal."""
+    paper = {(r["kp"], r["t_update_s"]): r for r in load_paper_table_s2()}
+    columns = (("success_rate_pct", "success %", 0), ("tracking_error_mm", "track err mm", 1),
+               ("navigation_time_s", "nav time s", 0), ("linear_speed_mm_s", "speed mm/s", 1))  # fmt: skip
+    head = f"{'t_update':>8} {'Kp':>5} {'n':>3} " + " ".join(f"{label + ' sim/paper':>24}" for _, label, _ in columns)
+    lines = [head]
+    for r in rows:
+        ref = paper[(r["kp"], r["t_update_s"])]
+        cells = []
+        for name, _, digits in columns:
+            sim = "-" if math.isnan(r[name]) else f"{r[name]:.{digits}f}"
+            cells.append(f"{sim + ' / ' + f'{ref[name]:.{digits}f}':>24}")
+        lines.append(f"{r['t_update_s']:>8.1f} {r['kp']:>5.2f} {r['analysed']:>3} " + " ".join(cells))
+    return "\n".join(lines)
+
+
 def field_docstring(source: str, name: str) -> str:
     """The docstring written directly under the field ``name`` in a dataclass's source, or ""."""
     start = source.find(f"    {name}:")

@@ -61,6 +61,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         f"overall success {result['overall_success_pct']:.1f} % "
         f"({result['exclusions']['successes']}/{result['exclusions']['analysed']} analysed)"
     )
+    print(report.table_s2_text(result["table_s2"]))
     for c in result["findings"]:
         print(f"  [{'x' if c['holds'] else ' '}] {c['finding']}: {c['simulated']}")
     print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {len(result['figures'])} figures")

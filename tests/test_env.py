@@ -280,3 +280,14 @@ def test_the_registered_env_runs_the_papers_controller_as_it_comes():
         if terminated or truncated:
             break
     assert info["stimulus"]["kind"] in ("antenna", "elytra", "none") and env.unwrapped.action_type == "continuous"
+
+
+def test_render_can_drive_the_trial_with_the_papers_controller():
+    from beetle_sim.experiments.render_cmd import make_policy
+
+    env = SinePathEnv(backend="reduced", action_type="continuous")
+    policy = make_policy("pcontroller", env, seed=0)
+    obs, _ = env.reset(seed=0)
+    action = policy(obs)
+    assert np.shape(action) == (2,)
+    env.step(action)

@@ -303,3 +303,13 @@ def _flatten(value):
             yield from _flatten(v)
     else:
         yield value
+
+
+def test_the_sweep_prints_table_s2_beside_the_papers(tmp_path, capsys):
+    main([*TINY, "--out", str(tmp_path / "sweep")])
+    out = capsys.readouterr().out
+    assert "success % sim/paper" in out and "track err mm sim/paper" in out
+    import re
+
+    rows = re.findall(r"^\s+(1\.0|1\.5|2\.0)\s+(0\.25|0\.50|0\.75)\s+\d+\s", out, re.M)
+    assert len(rows) == 9  # every Kp x t_update pair, simulated beside the paper's
