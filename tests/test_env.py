@@ -251,8 +251,8 @@ def test_render_command_writes_a_video(tmp_path):
     assert out.stat().st_size > 1000
 
 
-def test_readme_documents_every_observation_component():
-    readme = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text()
+def test_the_docs_document_every_observation_component():
+    readme = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "env.md").read_text()
     for k, (name, unit, _) in enumerate(OBSERVATION):
         assert f"| {k} | `{name}` | {unit} |" in readme, name
 
