@@ -20,6 +20,7 @@ Measurement, from the thorax trajectory:
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -274,7 +275,11 @@ def run_characterization(
     backend = beetle.walker.backend
     jobs = [(protocol, beetle.params, beetle.drive_map, backend, bid, population_seed, seed) for bid in ids]
     context = multiprocessing.get_context("spawn")  # MuJoCo state is not fork-safe to share
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    from beetle_sim.processes import die_with_parent
+
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+    ) as pool:
         for done, part in enumerate(pool.map(_worker_run, jobs), 1):
             out.extend(part)
             if progress is not None:

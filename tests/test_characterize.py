@@ -206,3 +206,34 @@ def test_profile_holds_other_assumptions_with(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main([*base, "--with", "wander_yaw_sd_deg_s=4"])
     assert "--with takes one value of another parameter" in capsys.readouterr().err
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_characterisation_workers_die_with_a_killed_parent(tmp_path):
+    """SIGKILL the command mid-run: its pool workers end with it, not after their beetles."""
+    import time
+
+    from tests.conftest import _descendants
+
+    args = ["characterize", "--beetles", "8", "--stimuli", "60", "--workers", "2", "--out", str(tmp_path)]
+    proc = subprocess.Popen([*EXE, *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, workers = time.time() + 60, []
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = [pid for pid, cmd in _descendants(proc.pid) if "multiprocessing" in cmd]
+    assert len(workers) >= 2, "the pool did not start"
+    time.sleep(2.0)  # both are inside a beetle now
+    proc.kill()
+    proc.wait()
+    deadline = time.time() + 5.0
+    while time.time() < deadline and any(_alive(pid) for pid in workers):
+        time.sleep(0.1)
+    assert not any(_alive(pid) for pid in workers)
