@@ -277,11 +277,19 @@ def run_characterization(
     context = multiprocessing.get_context("spawn")  # MuJoCo state is not fork-safe to share
     from beetle_sim.processes import die_with_parent
 
-    with ProcessPoolExecutor(
+    pool = ProcessPoolExecutor(
         max_workers=workers, mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
-    ) as pool:
+    )
+    try:
         for done, part in enumerate(pool.map(_worker_run, jobs), 1):
             out.extend(part)
             if progress is not None:
                 progress(done, protocol.beetles)
+    except BaseException:  # Ctrl-C or an error: stop now, not after the queued beetles
+        workers_alive = list(getattr(pool, "_processes", {}).values())  # the pool's own processes
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in workers_alive:
+            process.terminate()
+        raise
+    pool.shutdown(wait=True)
     return out

@@ -237,3 +237,28 @@ def test_characterisation_workers_die_with_a_killed_parent(tmp_path):
     while time.time() < deadline and any(_alive(pid) for pid in workers):
         time.sleep(0.1)
     assert not any(_alive(pid) for pid in workers)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_stops_a_characterisation_at_once(tmp_path):
+    """SIGINT mid-run: the command exits within seconds with the resume hint, workers gone."""
+    import signal
+    import time
+
+    from tests.conftest import _descendants
+
+    args = ["characterize", "--beetles", "8", "--stimuli", "300", "--workers", "2", "--out", str(tmp_path)]
+    proc = subprocess.Popen([*EXE, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline, workers = time.time() + 60, []
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = [pid for pid, cmd in _descendants(proc.pid) if "multiprocessing" in cmd]
+    assert len(workers) >= 2, "the pool did not start"
+    time.sleep(2.0)
+    started = time.time()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert time.time() - started < 4.0, "waited for queued beetles"
+    assert proc.returncode == 130 and "interrupted" in err
+    time.sleep(0.5)
+    assert not any(_alive(pid) for pid in workers)
