@@ -41,12 +41,10 @@ class Body(Protocol):
     def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0, index: int = 0) -> None:
         """Place body ``index`` at rest; a seed perturbs what the backend randomises."""
 
-    def move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
-        """Walk bodies ``rows`` ``steps[j]`` steps each under the desired motion (m, max steps);
-        samples past a body's steps repeat its last pose."""
-
     def start_move(self, rows, speed_mm_s, yaw_deg_s, steps) -> Callable[[], BodyMotion]:
-        """``move`` begun; the call returned waits for it. Meanwhile other rows may be used."""
+        """Walk bodies ``rows`` ``steps[j]`` steps each under the desired motion (m, max steps);
+        samples past a body's steps repeat its last pose. Begun here; the call returned waits for
+        it and gives the motion. Meanwhile other rows may be stepped or reset."""
 
 
 @functools.cache
@@ -69,9 +67,6 @@ class PhysicsBody:
 
     def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0, index: int = 0) -> None:
         self.walker.reset(seed=seed, xy_mm=xy_mm, heading_rad=heading_rad, index=index)
-
-    def move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
-        return self.start_move(rows, speed_mm_s, yaw_deg_s, steps)()
 
     def start_move(self, rows, speed_mm_s, yaw_deg_s, steps) -> Callable[[], BodyMotion]:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)

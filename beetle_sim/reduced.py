@@ -113,11 +113,11 @@ class ReducedBody:
         return (1 - a) * ((1 - b) * c[..., 0, :] + b * c[..., 1, :]) + a * ((1 - b) * c[..., 2, :] + b * c[..., 3, :])
 
     def start_move(self, rows, speed_mm_s, yaw_deg_s, steps):
-        """``move`` done at once (numpy, no threads); the call returned gives its motion."""
-        motion = self.move(rows, speed_mm_s, yaw_deg_s, steps)
+        """The motion computed at once (numpy, no threads); the call returned gives it."""
+        motion = self._move(rows, speed_mm_s, yaw_deg_s, steps)
         return lambda: motion
 
-    def move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
+    def _move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
         m, n = speed_mm_s.shape
         steady = self.lookup(speed_mm_s, yaw_deg_s)

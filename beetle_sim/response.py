@@ -607,19 +607,9 @@ class ResponseModel:
         times = self.time_s[rows, None] + self.dt * np.arange(1, n + 1)
         last = np.arange(m), steps - 1
         streams = [self._streams[k] for k in rows]
-        speed_noise = self._ou(
-            [s[1] for s in streams],
-            math.sqrt(1.0 - self._speed_keep**2),
-            self._speed_keep,
-            self._speed_state[rows],
-            steps,
-        )
-        wander = self._ou(
-            [s[2] for s in streams],
-            math.sqrt(1.0 - self._wander_keep**2),
-            self._wander_keep,
-            self._wander_state[rows],
-            steps,
+        speed_noise, wander = (  # the speed fluctuation (stream 1) and the heading wander (stream 2)
+            self._ou([s[i] for s in streams], math.sqrt(1.0 - keep**2), keep, state[rows], steps)
+            for i, keep, state in ((1, self._speed_keep, self._speed_state), (2, self._wander_keep, self._wander_state))
         )
         self._speed_state[rows], self._wander_state[rows] = speed_noise[last], wander[last]
         walking = self._walking_mask(rows, times, steps)

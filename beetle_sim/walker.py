@@ -44,7 +44,7 @@ def quat_heading(quat: np.ndarray) -> np.ndarray:
 class Walker:
     """K simulated beetle bodies on the Styrofoam sheet, stepped together (K = 1 by default).
 
-    Each body has its own CPG and physics state. ``advance_many`` computes every body's controls
+    Each body has its own CPG and physics state. ``start_many`` computes every body's controls
     and steps each through ``mujoco.rollout`` on a pool of ``threads`` (the rollout releases the
     GIL, so the bodies run on all cores); one rollout call per body keeps that body's solver
     warm-start its own, so a body's trajectory is bit-identical whatever else is in the batch
@@ -200,16 +200,11 @@ class Walker:
         states = self.step_controls(self.controls(forward, turn))
         return self.pose_of(states)
 
-    def advance_many(self, indices, forward: np.ndarray, turn: np.ndarray, steps: np.ndarray) -> Pose:
-        """Walk bodies ``indices`` ``steps[j]`` physics steps each under drives (m, n_max).
-
-        Returns (m, n_max) poses; a body's samples past its own steps repeat its last pose.
-        """
-        return self.start_many(indices, forward, turn, steps)()
-
     def start_many(self, indices, forward: np.ndarray, turn: np.ndarray, steps: np.ndarray):
-        """``advance_many`` begun on the thread pool; returns a call that waits for it and gives
-        the poses. Until then the caller may work on (or reset) any other body."""
+        """Walk bodies ``indices`` ``steps[j]`` physics steps each under drives (m, n_max), begun on
+        the thread pool; returns a call that waits and gives the (m, n_max) poses (a body's samples
+        past its own steps repeat its last pose). Until then the caller may work on, or reset,
+        any other body."""
         indices = [int(i) for i in np.atleast_1d(indices)]
         forward, turn = np.asarray(forward, dtype=float), np.asarray(turn, dtype=float)
         steps = np.asarray(steps, dtype=int)

@@ -16,7 +16,7 @@ from beetle_sim.controllers.policy import file_sha256, inspect_archive, load_pol
 from beetle_sim.experiments.comparison import summarize
 from beetle_sim.experiments.options import add_backend, add_design, add_workers, output_folder
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
-from beetle_sim.experiments.report import _pct, write_sweep_outputs
+from beetle_sim.experiments.report import success_text, write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
 
 
@@ -54,8 +54,8 @@ def run_evaluate(args: argparse.Namespace) -> dict:
     groups = summarize(records, uses_kp=False)
     print(
         f"{meta['algo']} policy ({action_type}) on the {args.backend} backend, {info['trials']} trials in "
-        f"{info['wall_s']:.0f} s: success {_pct(groups['all'])} over analysed trials; by t_update "
-        + ", ".join(f"{t} s {_pct(groups[str(t)])}" for t in T_UPDATES)
+        f"{info['wall_s']:.0f} s: success {success_text(groups['all'])} over analysed trials; by t_update "
+        + ", ".join(f"{t} s {success_text(groups[str(t)])}" for t in T_UPDATES)
     )
     print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {len(result['figures'])} figures")
     public = {key: {k: v for k, v in g.items() if not k.startswith("_")} for key, g in groups.items()}

@@ -178,7 +178,7 @@ class TrialBatch:
         self.config = config
         self._policy = None
         # The hand-written controllers act in the continuous space; a policy in its own.
-        action_type = self._controller(None, None).action_type if config.controller == "policy" else "continuous"
+        action_type = self._load_policy().action_type if config.controller == "policy" else "continuous"
         params = load_response_params(**config.response_overrides)
         self.task = make_task(
             slots, config.backend, config.population_seed, params, record=True, threads=threads,
@@ -189,16 +189,20 @@ class TrialBatch:
     def path(self, spec: TrialSpec):
         return self.task.paths[int(spec.reverse)]
 
+    def _load_policy(self):
+        """The policy of a ``policy`` sweep, loaded once per batch."""
+        if self._policy is None:
+            from beetle_sim.controllers.policy import PolicyController
+
+            self._policy = PolicyController(self.config.policy, expected_sha256=self.config.policy_sha256)
+        return self._policy
+
     def _controller(self, spec: TrialSpec, path):
         """The configured controller for one trial (a policy is loaded once per batch)."""
         from beetle_sim.controllers import make_controller
 
         if self.config.controller == "policy":
-            if self._policy is None:
-                from beetle_sim.controllers.policy import PolicyController
-
-                self._policy = PolicyController(self.config.policy, expected_sha256=self.config.policy_sha256)
-            return self._policy
+            return self._load_policy()
         return make_controller(self.config.controller, path, kp=spec.kp, seed=spec.seed, **self._controller_kwargs())
 
     def run(self, work, on_record) -> None:

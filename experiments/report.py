@@ -348,7 +348,8 @@ def sensitivity_md(runs: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _pct(group: dict) -> str:
+def success_text(group: dict) -> str:
+    """A group's success rate over analysed trials, with the counts."""
     return f"{group['success_rate_pct']:.1f} % ({group['successes']}/{group['analysed']})"
 
 
