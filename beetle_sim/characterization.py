@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -53,13 +54,16 @@ class CharacterizationProtocol:
     outlier_sd: float = 2.7
     """Outliers beyond ±2.7 SD of their bin are removed (2.5)."""
 
+    LIMITS: ClassVar[dict[str, tuple[int, int]]] = {
+        "beetles": (1, 10_000),
+        "antenna_stimuli": (1, 100_000),
+        "elytra_stimuli": (0, 100_000),
+        "max_run": (1, 1000),
+    }
+    """The integer fields' ranges (the command line checks its flags against them)."""
+
     def __post_init__(self) -> None:
-        for name, low, high in (
-            ("beetles", 1, 10_000),
-            ("antenna_stimuli", 1, 100_000),
-            ("elytra_stimuli", 0, 100_000),
-            ("max_run", 1, 1000),
-        ):
+        for name, (low, high) in self.LIMITS.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
                 raise ValueError(

@@ -32,6 +32,7 @@ from beetle_sim.validation import check_count, check_range
 GOAL_RADIUS_MM = 40.0
 """Origin and destination circles, 40 mm radius (2.4)."""
 MAX_TIME_S = 300.0
+MAX_TIME_RANGE_S = (1.0, 3600.0)
 """A trial ends after 5 minutes (2.4)."""
 LOOKAHEAD_MM = 60.0
 """The controller's look-ahead along the path (protocol.md: the paper's temporal target)."""
@@ -134,7 +135,7 @@ class TaskSpec:
             raise ValueError(f"action_type must be 'discrete' or 'continuous', got {self.action_type!r}")
         check_range("t_update", self.t_update, *T_UPDATE_RANGE_S)
         for name, low, high in (
-            ("max_time_s", 1.0, 3600.0),
+            ("max_time_s", *MAX_TIME_RANGE_S),
             ("goal_radius_mm", 1.0, 500.0),
             ("lookahead_mm", 1.0, 1000.0),
             ("start_heading_sd_deg", 0.0, 180.0),

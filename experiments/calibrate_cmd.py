@@ -8,7 +8,7 @@ import argparse
 from tqdm import tqdm
 
 from beetle_sim.drive_map import calibrate, save_drive_map
-from beetle_sim.experiments.options import output_file
+from beetle_sim.experiments.options import add_seed, output_file
 from beetle_sim.model_files import assets_dir
 
 
@@ -16,7 +16,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     c = sub.add_parser("calibrate", parents=[common], help="learn the drive map from physics (assets/drive_map.json)")
     c.add_argument("--grid-step", type=float, default=0.1, help="spacing of the training drives")
     c.add_argument("--held-out", type=int, default=24, help="held-out rollouts for the error report")
-    c.add_argument("--seed", type=int, default=0)
+    add_seed(c)
     c.add_argument("--out", type=output_file, default=None, help="file to write (default: the assets file)")
     c.set_defaults(run=run_calibrate)
 

@@ -27,7 +27,7 @@ from beetle_sim.characterization import (
     CharacterizationResult,
     run_characterization,
 )
-from beetle_sim.experiments.options import add_backend, add_workers, output_folder
+from beetle_sim.experiments.options import add_backend, add_seed, add_workers, bounded_int, output_folder
 from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.reference import load_table_s1
 
@@ -35,11 +35,24 @@ from beetle_sim.reference import load_table_s1
 def register(sub, common: argparse.ArgumentParser) -> None:
     defaults = CharacterizationProtocol()
     p = sub.add_parser("characterize", parents=[common], help="simulate Table S1 and Fig. 1D-F from physics")
-    p.add_argument("--beetles", type=int, default=defaults.beetles, help="virtual beetles (paper: 16)")
-    p.add_argument("--stimuli", type=int, default=defaults.antenna_stimuli, help="antenna stimuli per beetle")
-    p.add_argument("--elytra-stimuli", type=int, default=defaults.elytra_stimuli, help="elytra stimuli per beetle")
-    p.add_argument("--seed", type=int, default=0, help="schedules and free behaviour")
-    p.add_argument("--population", type=int, default=0, help="population seed: which beetles")
+    limits = CharacterizationProtocol.LIMITS
+    p.add_argument(
+        "--beetles", type=bounded_int(*limits["beetles"]), default=defaults.beetles, help="virtual beetles (paper: 16)"
+    )
+    p.add_argument(
+        "--stimuli",
+        type=bounded_int(*limits["antenna_stimuli"]),
+        default=defaults.antenna_stimuli,
+        help="antenna stimuli per beetle",
+    )
+    p.add_argument(
+        "--elytra-stimuli",
+        type=bounded_int(*limits["elytra_stimuli"]),
+        default=defaults.elytra_stimuli,
+        help="elytra stimuli per beetle",
+    )
+    add_seed(p, help="schedules and free behaviour")
+    add_seed(p, "--population", help="population seed: which beetles")
     add_workers(p, "processes (beetles run in parallel)")
     add_backend(p)
     p.add_argument("--out", type=output_folder, default=Path("out/characterize"), help="output folder")

@@ -14,7 +14,7 @@ from pathlib import Path
 from beetle_sim import jsonio
 from beetle_sim.controllers.policy import file_sha256, inspect_archive, load_policy
 from beetle_sim.experiments.comparison import summarize
-from beetle_sim.experiments.options import add_backend, add_design, add_workers, output_folder
+from beetle_sim.experiments.options import add_backend, add_design, add_seed, add_workers, output_folder
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
 from beetle_sim.experiments.report import success_text, write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
@@ -32,7 +32,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_backend(p)
     add_design(p)
     add_workers(p)
-    p.add_argument("--seed", type=int, default=0)
+    add_seed(p)
     p.add_argument("--out", type=output_folder, required=True)
     p.set_defaults(run=run_evaluate)
 

@@ -10,7 +10,7 @@ import argparse
 import json
 
 from beetle_sim.drive_map import load_drive_map
-from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, add_workers, output_file
+from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, add_seed, add_workers, output_file
 from beetle_sim.fit import fit_with_physics, fitted_values
 from beetle_sim.model_files import assets_dir
 
@@ -19,7 +19,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("fit", parents=[common], help="fit the response model to Table S1 (assets/response_fit.json)")
     p.add_argument("--beetles", type=int, default=400, help="Monte-Carlo beetles of the likelihood")
     p.add_argument("--physics-beetles", type=int, default=48, help="beetles of the physics realisation stage")
-    p.add_argument("--seed", type=int, default=0)
+    add_seed(p)
     add_workers(p, "processes for the physics stage")
     p.add_argument("--out", type=output_file, default=None, help="file to write (default: the assets file)")
     p.set_defaults(run=run_fit)

@@ -14,6 +14,8 @@ from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.response import ResponseParams
 
 MAX_WORKERS = 64
+MAX_BEETLE_ID = 9_999
+"""A sweep has at most 10,000 beetles (``SweepConfig``)."""
 MAX_MONTE_CARLO_BEETLES = 100_000
 """Monte-Carlo beetles of the fit's likelihood at most (memory grows with them)."""
 
@@ -31,6 +33,30 @@ def bounded_int(low: int, high: int):
         return value
 
     return parse
+
+
+def bounded_float(low: float, high: float):
+    """An argparse type: a finite number in [low, high] (NaN refused; argparse names the flag)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number in [{low:g}, {high:g}], got {text!r}") from None
+        if not low <= value <= high:  # also refuses NaN
+            raise argparse.ArgumentTypeError(f"must be a number in [{low:g}, {high:g}], got {text}")
+        return value
+
+    return parse
+
+
+SEED_MAX = 2**63 - 1
+"""Seeds are non-negative (numpy's SeedSequence) and fit in a signed 64-bit integer."""
+
+
+def add_seed(parser: argparse.ArgumentParser, flag: str = "--seed", default: int = 0, help: str | None = None) -> None:
+    """A seed option, checked at parse time so the error names the flag."""
+    parser.add_argument(flag, type=bounded_int(0, SEED_MAX), default=default, help=help)
 
 
 def _nearest_existing(path: Path) -> Path:

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 from beetle_sim import jsonio
 from beetle_sim.characterization import CharacterizationProtocol
-from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, output_folder, parse_vary
+from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, add_seed, output_folder, parse_vary
 from beetle_sim.fit import profile_likelihood, stored_realisation
 from beetle_sim.response import ResponseParams
 
@@ -29,7 +29,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         help="hold another assumption at this value throughout (repeatable)",
     )
     q.add_argument("--beetles", type=int, default=400, help="Monte-Carlo beetles of the likelihood")
-    q.add_argument("--seed", type=int, default=0)
+    add_seed(q)
     q.add_argument(
         "--turn-window",
         type=float,
@@ -38,6 +38,14 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     )
     q.add_argument("--out", type=output_folder, required=True)
     q.set_defaults(run=run_profile)
+
+
+def _checked(config, flag: str, **changes):
+    """``replace(config, **changes)``, its error prefixed with the flag that asked for the change."""
+    try:
+        return replace(config, **changes)
+    except ValueError as err:
+        raise ValueError(f"{flag}: {err}") from None
 
 
 def run_profile(args: argparse.Namespace) -> dict:
@@ -49,14 +57,19 @@ def run_profile(args: argparse.Namespace) -> dict:
         if len(item[1]) != 1 or item[0] == name:
             raise ValueError(f"--with takes one value of another parameter, got {item[0]}={item[1]}")
         fixed[item[0]] = item[1][0]
-    params = replace(ResponseParams(), **fixed)
+    # Every value is checked before any work, each error naming the flag that set it.
+    params = ResponseParams()
+    for key, value in fixed.items():
+        params = _checked(params, f"--with {key}={value:g}", **{key: value})
+    for value in values:
+        _checked(params, f"--param {name}={value:g}", **{name: value})
+    protocol = CharacterizationProtocol()
+    if args.turn_window is not None:
+        protocol = _checked(protocol, "--turn-window", turn_window_s=args.turn_window)
     realisation, elytra = stored_realisation()
     default = getattr(ResponseParams(), name)
     if default not in values:
         values = sorted([*values, default])
-    protocol = CharacterizationProtocol()
-    if args.turn_window is not None:
-        protocol = replace(protocol, turn_window_s=args.turn_window)  # validated by the protocol
     rows = profile_likelihood(name, values, params, realisation, elytra, args.beetles, args.seed, protocol)
     lines = [
         f"# Profile likelihood of `{name}` against Table S1",

@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from beetle_sim.envs.task import LOOKAHEAD_MM, REST_S, T_UPDATES, TRIALS_PER_BEETLE, UNILATERAL_LIMIT
+from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
 
 KPS = (0.25, 0.50, 0.75)
 PAIRS = tuple((kp, t) for t in T_UPDATES for kp in KPS)
@@ -66,6 +67,9 @@ class SweepConfig:
             raise ValueError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        low, high = ANTENNA_FREQUENCY_RANGE_HZ
+        if not low <= self.fixed_hz <= high:  # also refuses NaN
+            raise ValueError(f"--fixed-hz must be in [{low:g}, {high:g}], got {self.fixed_hz}")
         if (self.controller == "policy") != bool(self.policy):
             raise ValueError("a policy file goes with the 'policy' controller, and only with it (beetle-sim evaluate)")
 

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from beetle_sim.experiments.options import bounded_int, output_file
+from beetle_sim.envs.task import MAX_TIME_RANGE_S, T_UPDATE_RANGE_S
+from beetle_sim.experiments.options import MAX_BEETLE_ID, add_seed, bounded_float, bounded_int, output_file
 
 CONTROLLERS = ("pcontroller", "none", "random")
 
@@ -16,11 +17,11 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("render", parents=[common], help="record one trial of the sine-path task as MP4")
     p.add_argument("--out", type=output_file, default=Path("out/trial.mp4"), help="video file to write")
     p.add_argument("--controller", default="none", help=f"one of {', '.join(CONTROLLERS)} (pcontroller: Kp 0.5)")
-    p.add_argument("--beetle-id", type=int, default=0)
-    p.add_argument("--seed", type=bounded_int(0, 2**63 - 1), default=0)
-    p.add_argument("--t-update", type=float, default=1.0, help="seconds between decisions")
-    p.add_argument("--max-time", type=float, default=300.0, help="trial time limit, s")
-    p.add_argument("--fps", type=int, default=20)
+    p.add_argument("--beetle-id", type=bounded_int(0, MAX_BEETLE_ID), default=0)
+    add_seed(p)
+    p.add_argument("--t-update", type=bounded_float(*T_UPDATE_RANGE_S), default=1.0, help="seconds between decisions")
+    p.add_argument("--max-time", type=bounded_float(*MAX_TIME_RANGE_S), default=300.0, help="trial time limit, s")
+    p.add_argument("--fps", type=bounded_int(1, 120), default=20)
     p.set_defaults(run=run)
 
 
@@ -46,8 +47,6 @@ def run(args: argparse.Namespace) -> dict:
     from beetle_sim.envs.render import record_mp4
     from beetle_sim.envs.sine_path import SinePathEnv
 
-    if not 1 <= args.fps <= 120:
-        raise ValueError(f"--fps must be in [1, 120], got {args.fps}")
     if args.out.suffix.lower() != ".mp4":
         raise ValueError(f"--out must name an .mp4 file, got {str(args.out)!r}")
     if args.controller not in CONTROLLERS:

@@ -7,8 +7,16 @@ import time
 from pathlib import Path
 
 from beetle_sim import jsonio
+from beetle_sim.envs.task import T_UPDATE_RANGE_S
 from beetle_sim.experiments import figures
-from beetle_sim.experiments.options import add_backend, output_folder
+from beetle_sim.experiments.options import (
+    MAX_BEETLE_ID,
+    add_backend,
+    add_seed,
+    bounded_float,
+    bounded_int,
+    output_folder,
+)
 from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.experiments.protocol import SweepConfig, TrialBatch, TrialSpec
 
@@ -17,9 +25,9 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     r = sub.add_parser("run", parents=[common], help="one navigation trial, its metrics and a trajectory plot")
     r.add_argument("--controller", default="pcontroller")
     r.add_argument("--kp", type=float, default=0.5)
-    r.add_argument("--t-update", type=float, default=1.0)
-    r.add_argument("--beetle-id", type=int, default=0)
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--t-update", type=bounded_float(*T_UPDATE_RANGE_S), default=1.0, help="seconds between decisions")
+    r.add_argument("--beetle-id", type=bounded_int(0, MAX_BEETLE_ID), default=0)
+    add_seed(r)
     r.add_argument("--reverse", action="store_true", help="run from the destination to the origin")
     r.add_argument("--policy", default="", help="a trusted stable-baselines3 .zip, for --controller policy")
     add_backend(r)
@@ -32,8 +40,6 @@ def run_trial_cmd(args: argparse.Namespace) -> dict:
 
     if not 0 < args.kp <= 10:  # also refuses NaN
         raise ValueError(f"--kp must be in (0, 10], got {args.kp}")
-    if not 0 <= args.beetle_id < 10_000:
-        raise ValueError(f"--beetle-id must be an integer in [0, 9999], got {args.beetle_id}")
     config = SweepConfig(
         beetles=args.beetle_id + 1,
         trials=1,

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 from beetle_sim import jsonio
 from beetle_sim.experiments import report
-from beetle_sim.experiments.options import add_backend, add_design, add_workers, output_folder, parse_vary
+from beetle_sim.experiments.options import add_backend, add_design, add_seed, add_workers, output_folder, parse_vary
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.report import write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
@@ -20,10 +20,8 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default="pcontroller", help="pcontroller, fixed, none or random")
     p.add_argument("--fixed-hz", type=float, default=25.0, help="frequency of the fixed-stimulus baseline")
     add_workers(p)
-    p.add_argument("--seed", type=int, default=0, help="the trials' randomness (design order, noise, starts)")
-    p.add_argument(
-        "--population-seed", type=int, default=0, help="which beetles: their individual traits (default population 0)"
-    )
+    add_seed(p, help="the trials' randomness (design order, noise, starts)")
+    add_seed(p, "--population-seed", help="which beetles: their individual traits (default population 0)")
     add_backend(p)
     p.add_argument(
         "--vary",

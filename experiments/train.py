@@ -30,7 +30,7 @@ from typing import get_type_hints
 from beetle_sim import jsonio
 from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
 from beetle_sim.envs.sine_path import OBSERVATION
-from beetle_sim.experiments.options import add_backend, output_folder
+from beetle_sim.experiments.options import add_backend, add_seed, output_folder
 
 
 @dataclass(frozen=True)
@@ -158,10 +158,22 @@ class TrainConfig:
             ("checkpoint_every", 1, 10**9),
             ("eval_every", 1, 10**9),
             ("eval_episodes", 1, 10_000),
+            ("seed", 0, 2**63 - 1),
+            ("population_seed", 0, 2**63 - 1),
+            ("eval_population_seed", 0, 2**63 - 1),
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-                raise ValueError(f"--{name.replace('_', '-')} must be an integer in [{low}, {high}], got {value!r}")
+                flag = {"population_seed": "population"}.get(name, name).replace("_", "-")
+                raise ValueError(f"--{flag} must be an integer in [{low}, {high}], got {value!r}")
+        hyper = self.hyper()
+        rollout = getattr(hyper, "n_steps", 0) * self.envs
+        if hasattr(hyper, "n_steps") and hasattr(hyper, "batch_size") and hyper.batch_size > rollout:
+            # SB3 would warn and train on one short minibatch: a setting that does not do what it says.
+            raise ValueError(
+                f"--set batch_size must be at most n_steps x --envs = {hyper.n_steps} x {self.envs} = {rollout}, "
+                f"got {hyper.batch_size}"
+            )
 
     @property
     def actions(self) -> str:
@@ -435,9 +447,9 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         default=d.vec,
         help="subproc: one env per process; batched: all envs in one numpy batch (reduced backend)",
     )
-    p.add_argument("--seed", type=int, default=d.seed)
+    add_seed(p, default=d.seed)
     add_backend(p, d.backend)
-    p.add_argument("--population", type=int, default=d.population_seed, help="population seed of training beetles")
+    add_seed(p, "--population", default=d.population_seed, help="population seed of training beetles")
     p.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every, help="env steps")
     p.add_argument("--eval-every", type=int, default=d.eval_every, help="env steps")
     p.add_argument("--eval-episodes", type=int, default=d.eval_episodes)

@@ -26,7 +26,7 @@ from beetle_sim import jsonio
 from beetle_sim.beetle import make_beetle
 from beetle_sim.characterization import CharacterizationProtocol, run_characterization
 from beetle_sim.experiments.comparison import summarize
-from beetle_sim.experiments.options import add_workers, output_folder
+from beetle_sim.experiments.options import add_seed, add_workers, bounded_int, output_folder
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
 from beetle_sim.experiments.sweep import one_sweep
 
@@ -45,9 +45,13 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--beetles", type=int, default=SweepConfig.beetles, help=f"sweep beetles ({SweepConfig.trials} trials each)"
     )
-    p.add_argument("--characterize-beetles", type=int, default=CharacterizationProtocol().beetles)
+    p.add_argument(
+        "--characterize-beetles",
+        type=bounded_int(*CharacterizationProtocol.LIMITS["beetles"]),
+        default=CharacterizationProtocol().beetles,
+    )
     add_workers(p)
-    p.add_argument("--seed", type=int, default=0)
+    add_seed(p)
     p.add_argument("--out", type=output_folder, default=Path("out/validate_reduced"))
     p.set_defaults(run=run)
 

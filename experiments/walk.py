@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from beetle_sim.body import Arena, SimOptions
-from beetle_sim.experiments.options import output_folder
+from beetle_sim.experiments.options import add_seed, output_folder
 from beetle_sim.experiments.plotting import draw_sheet, pyplot, save
 from beetle_sim.gait import Drive
 from beetle_sim.walker import Pose, Walker, summarize, window_speed
@@ -24,7 +24,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, default=20.0, help="simulated time, s (default 20)")
     p.add_argument("--forward", type=float, default=Drive().forward, help="forward drive in [-1, 1]")
     p.add_argument("--turn", type=float, default=Drive().turn, help="turn drive in [-1, 1], + = left")
-    p.add_argument("--seed", type=int, default=0, help="perturbs the CPG's starting phases")
+    add_seed(p, help="perturbs the CPG's starting phases")
     p.add_argument("--out", type=output_folder, default=Path("out/walk"), help="output folder")
     p.add_argument(
         "--timestep",

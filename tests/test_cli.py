@@ -59,7 +59,7 @@ def test_build_assets_writes_the_exports(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["run", "--beetle-id", "-1"], "--beetle-id must be an integer in [0, 9999], got -1"),
+        (["run", "--beetle-id", "-1"], "argument --beetle-id: must be an integer in [0, 9999], got -1"),
         (["run", "--kp", "nan"], "--kp must be in (0, 10], got nan"),
         (["compare", "results/sweep_pcontroller", "results/sweep_fixed", "--kp", "nan"], "--kp must be in (0, 10]"),
         (["profile", "--param", "wander_yaw_sd_deg_s=", "--out", "OUT"], "needs one or more finite values"),
@@ -67,6 +67,24 @@ def test_build_assets_writes_the_exports(tmp_path, capsys):
         (["fit", "--beetles", "100000000", "--out", "OUT/fit.json"], "--beetles must be in [10, 100000]"),
         (["train", "--set", "gamma=5", "--out", "OUT"], "--set gamma must be in [0, 1], got '5'"),
         (["train", "--set", "n_steps=0", "--out", "OUT"], "--set n_steps must be in [2, 1e+06]"),
+        (["train", "--set", "batch_size=5000", "--out", "OUT"], "--set batch_size must be at most n_steps x --envs"),
+        (["train", "--seed", "-1", "--out", "OUT"], "argument --seed: must be an integer in [0,"),
+        (["characterize", "--seed", "-1", "--out", "OUT"], "argument --seed: must be an integer in [0,"),
+        (["characterize", "--population", "-1", "--out", "OUT"], "argument --population: must be an integer"),
+        (["characterize", "--beetles", "0", "--out", "OUT"], "argument --beetles: must be an integer in [1, 10000]"),
+        (["walk", "--seed", "-1", "--out", "OUT"], "argument --seed: must be an integer in [0,"),
+        (["fit", "--seed", "-1", "--out", "OUT/fit.json"], "argument --seed: must be an integer in [0,"),
+        (["calibrate", "--seed", "-1", "--out", "OUT/map.json"], "argument --seed: must be an integer in [0,"),
+        (["profile", "--param", "wander_yaw_sd_deg_s=1", "--seed", "-1", "--out", "OUT"], "argument --seed"),
+        (["sweep", "--population-seed", "-1", "--out", "OUT"], "argument --population-seed: must be an integer"),
+        (["sweep", "--controller", "fixed", "--fixed-hz", "99", "--out", "OUT"], "--fixed-hz must be in [10, 40]"),
+        (["run", "--t-update", "0", "--out", "OUT"], "argument --t-update: must be a number in [0.5, 60], got 0"),
+        (["render", "--beetle-id", "-1", "--out", "OUT/t.mp4"], "argument --beetle-id: must be an integer in [0,"),
+        (["render", "--max-time", "-1", "--out", "OUT/t.mp4"], "argument --max-time: must be a number in [1, 3600]"),
+        (["validate-reduced", "--characterize-beetles", "0", "--out", "OUT"], "argument --characterize-beetles"),
+        (["profile", "--param", "wander_yaw_sd_deg_s=-1", "--out", "OUT"], "--param wander_yaw_sd_deg_s=-1: Resp"),
+        (["profile", "--param", "wander_yaw_sd_deg_s=1", "--with", "wander_tau_s=-1", "--out", "OUT"], "--with wan"),
+        (["profile", "--param", "wander_yaw_sd_deg_s=1", "--turn-window", "0", "--out", "OUT"], "--turn-window: "),
     ],
 )
 def test_nonsense_is_refused_naming_the_flag(tmp_path, capsys, argv, message):
@@ -102,6 +120,47 @@ def test_an_out_that_is_a_file_is_refused_in_one_line(tmp_path, capsys, argv):
     err = capsys.readouterr().err
     assert f"argument --out: {target} is a file, not a folder" in err and "Traceback" not in err
     assert target.read_text() == "keep me"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "--out", "X"],
+        ["walk", "--out", "X"],
+        ["sweep", "--out", "X"],
+        ["evaluate", "--policy", "assets/policies/ppo_sine_path.zip", "--out", "X"],
+        ["characterize", "--out", "X"],
+        ["train", "--out", "X"],
+        ["profile", "--param", "wander_yaw_sd_deg_s=1", "--out", "X"],
+        ["validate-reduced", "--out", "X"],
+        ["compare", "results/sweep_pcontroller", "results/sweep_fixed", "--out", "X"],
+        ["build-assets", "--out", "X"],
+        ["fit", "--out", "X/fit.json"],
+        ["calibrate", "--out", "X/map.json"],
+        ["render", "--out", "X/t.mp4"],
+    ],
+    ids=lambda argv: argv[0],
+)
+def test_an_out_that_cannot_be_made_is_refused_in_one_line(tmp_path, capsys, argv):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("keep me")
+    with pytest.raises(SystemExit) as exit_info:
+        main([a.replace("X", str(blocker / "sub")) for a in argv])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --out: {blocker}" in err and "is a file" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"] and blocker.read_text() == "keep me"
+
+
+@pytest.mark.parametrize(
+    "argv", [["fit", "--out", "X"], ["calibrate", "--out", "X"], ["render", "--out", "X"]], ids=lambda a: a[0]
+)
+def test_a_file_out_that_is_a_folder_is_refused_in_one_line(tmp_path, capsys, argv):
+    with pytest.raises(SystemExit) as exit_info:
+        main([a.replace("X", str(tmp_path)) for a in argv])
+    assert exit_info.value.code == 2
+    assert f"argument --out: {tmp_path} is a folder, not a file" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
 
 
 def test_render_refuses_a_negative_seed_by_name(tmp_path, capsys):

@@ -78,7 +78,7 @@ def test_ppo_trains_writes_everything_and_resumes(tmp_path, capsys):
     assert (out / "eval" / "evaluations_before_512.npz").is_file()
     # Other arguments into the same folder are refused.
     with pytest.raises(SystemExit) as err:
-        main(["train", "--algo", "ppo", "--timesteps", "768", *TINY_RUN, "--set", "n_steps=64", "--out", str(out)])
+        main(["train", "--algo", "ppo", "--timesteps", "768", *TINY_RUN, "--set", "n_epochs=3", "--out", str(out)])
     assert err.value.code == 2
     assert "holds a training run with other arguments" in capsys.readouterr().err
 
