@@ -8,7 +8,7 @@ because attenuation carries over; every record holds the session state after its
 rerun restores it and continues with the next trial, never redoing or losing one. A truncated
 last line (a kill mid-write) is dropped and its trial rerun; any other damage (a bad line, a
 duplicated or misplaced record, one of another configuration) is refused with the file and line.
-``DIR/sweep.lock`` is held while a
+A lock on ``DIR`` is held while a
 sweep runs, so two sweeps never write one folder; ``DIR/sweep.json`` holds the configuration and
 version, and a rerun with other arguments refuses it.
 """
@@ -130,13 +130,17 @@ def prepare(config: SweepConfig, out: Path) -> None:
 
 @contextlib.contextmanager
 def _exclusive(out: Path):
-    """Hold ``out/sweep.lock`` for the sweep; a second sweep into the same folder is refused."""
-    with (out / "sweep.lock").open("a") as lock:
+    """Hold a lock on the folder itself (``flock`` on its descriptor) for the sweep: a second sweep
+    into the same folder is refused, and no lock file is left behind."""
+    fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+    try:
         try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise ValueError(f"another sweep is running into {out} (it holds {out / 'sweep.lock'})") from None
+            raise ValueError(f"another sweep is running into {out} (it holds a lock on the folder)") from None
         yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def run_sweep(config: SweepConfig, out: Path, workers: int = 2, progress=None) -> list[dict]:

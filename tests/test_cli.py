@@ -167,3 +167,37 @@ def test_render_refuses_a_negative_seed_by_name(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["render", "--seed", "-1", "--out", str(tmp_path / "t.mp4")])
     assert "argument --seed: must be an integer in [0," in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["evaluate", "--policy", "ZIP", "--backend", "reduced", "--out", "OUT"],
+        ["run", "--controller", "policy", "--policy", "ZIP", "--backend", "reduced", "--out", "OUT"],
+    ],
+    ids=lambda argv: argv[0],
+)
+@pytest.mark.parametrize("content", [b"not a zip", b"PK\x03\x04truncated"], ids=["text", "truncated"])
+def test_a_corrupt_policy_zip_is_refused_in_one_line(tmp_path, capsys, argv, content):
+    archive = tmp_path / "policy.zip"
+    archive.write_bytes(content)
+    argv = [a.replace("ZIP", str(archive)).replace("OUT", str(tmp_path / "out")) for a in argv]
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"policy file {archive} is not a stable-baselines3 archive" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("content", ["{not json", "[1, 2]", '{"config": 3}'], ids=["syntax", "list", "fields"])
+def test_a_malformed_sweep_json_is_refused_in_one_line(tmp_path, capsys, content):
+    out = tmp_path / "sweep"
+    out.mkdir()
+    (out / "sweep.json").write_text(content)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["sweep", "--beetles", "1", "--trials", "1", "--backend", "reduced", "--out", str(out)])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"{out / 'sweep.json'}: not a sweep's metadata" in err and len(err.splitlines()) == 1
+    assert sorted(p.name for p in out.iterdir()) == ["sweep.json"] and (out / "sweep.json").read_text() == content
