@@ -20,7 +20,7 @@ Measurement, from the thorax trajectory:
 from __future__ import annotations
 
 import math
-import os
+import pickle
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -243,14 +243,16 @@ def characterize_beetle(
 _WORKER_BEETLE = None
 
 
-def _worker_run(args) -> CharacterizationResult:
+def characterize_unit(job) -> CharacterizationResult:
+    """One executor unit: one beetle's characterisation (the worker builds its beetle once)."""
     global _WORKER_BEETLE
-    protocol, params, drive_map, backend, beetle_id, population_seed, seed = args
-    if _WORKER_BEETLE is None:
+    protocol, params, drive_map, backend, beetle_id, population_seed, seed = job
+    key = pickle.dumps((backend, population_seed, params, drive_map))  # a reused worker may get another
+    if _WORKER_BEETLE is None or _WORKER_BEETLE[0] != key:
         from beetle_sim.beetle import make_beetle
 
-        _WORKER_BEETLE = make_beetle(backend, population_seed, params, drive_map)
-    return characterize_beetle(protocol, _WORKER_BEETLE, beetle_id, population_seed, seed)
+        _WORKER_BEETLE = (key, make_beetle(backend, population_seed, params, drive_map))
+    return characterize_beetle(protocol, _WORKER_BEETLE[1], beetle_id, population_seed, seed)
 
 
 def run_characterization(
@@ -258,42 +260,28 @@ def run_characterization(
     beetle,
     population_seed: int = 0,
     seed: int = 0,
-    workers: int = 1,
+    executor=None,
     progress=None,
 ) -> CharacterizationResult:
     """Run ``protocol`` on beetles 0..beetles-1 of ``population_seed``; ``seed`` drives schedules
-    and behaviour. With ``workers`` > 1 beetles run in parallel processes; results are merged in
-    beetle order, identical to a serial run."""
+    and behaviour. On a parallel ``executor`` (``beetle_sim.executor``) the beetles run as Ray
+    tasks; results are merged in beetle order, identical to a serial run."""
     out = CharacterizationResult()
     ids = range(protocol.beetles)
-    if workers <= 1:
+    if executor is None or executor.local:
         parts = (characterize_beetle(protocol, beetle, bid, population_seed, seed) for bid in ids)
         for done, part in enumerate(parts, 1):
             out.extend(part)
             if progress is not None:
                 progress(done, protocol.beetles)
         return out
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
     backend = beetle.walker.backend
     jobs = [(protocol, beetle.params, beetle.drive_map, backend, bid, population_seed, seed) for bid in ids]
-    context = multiprocessing.get_context("spawn")  # MuJoCo state is not fork-safe to share
-    from beetle_sim.processes import die_with_parent
-
-    pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
-    )
-    try:
-        for done, part in enumerate(pool.map(_worker_run, jobs), 1):
-            out.extend(part)
-            if progress is not None:
-                progress(done, protocol.beetles)
-    except BaseException:  # Ctrl-C or an error: stop now, not after the queued beetles
-        workers_alive = list(getattr(pool, "_processes", {}).values())  # the pool's own processes
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in workers_alive:
-            process.terminate()
-        raise
-    pool.shutdown(wait=True)
+    parts: dict[int, CharacterizationResult] = {}
+    for i, part in executor.stream(characterize_unit, jobs):
+        parts[i] = part
+        if progress is not None:
+            progress(len(parts), protocol.beetles)
+    for bid in ids:
+        out.extend(parts[bid])
     return out

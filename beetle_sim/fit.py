@@ -336,7 +336,7 @@ def measure_realisation(
     protocol: CharacterizationProtocol,
     beetles: int,
     seed: int,
-    workers: int = 1,
+    executor=None,
 ) -> tuple[dict, float, dict]:
     """How the physics realises commanded responses, on fit-only beetles.
 
@@ -349,7 +349,7 @@ def measure_realisation(
     from beetle_sim.characterization import run_characterization
 
     beetle = Beetle(population_seed=FIT_POPULATION_SEED, params=params, drive_map=drive_map)
-    run = run_characterization(replace(protocol, beetles=beetles), beetle, FIT_POPULATION_SEED, seed, workers)
+    run = run_characterization(replace(protocol, beetles=beetles), beetle, FIT_POPULATION_SEED, seed, executor)
     physics, commanded = np.array(run.angle_deg), np.array(run.commanded_angle_deg)
     design = np.stack([commanded, commanded * np.abs(commanded), commanded**3], axis=1)
     coefficients, *_ = np.linalg.lstsq(design, physics, rcond=None)
@@ -366,7 +366,7 @@ def fit_with_physics(
     beetles: int = 400,
     physics_beetles: int = 48,
     seed: int = 0,
-    workers: int = 1,
+    executor=None,
     rounds: int = 2,
 ) -> tuple[ResponseParams, dict]:
     """Fit at the model level, then ``rounds`` times: measure the body's realisation on the
@@ -377,7 +377,7 @@ def fit_with_physics(
     fitted, report = fit_response(params, protocol, beetles, seed)
     history = [{"negative_log_likelihood": report["negative_log_likelihood"], "realisation": None}]
     for _ in range(rounds):
-        realisation, elytra, physics = measure_realisation(fitted, drive_map, protocol, physics_beetles, seed, workers)
+        realisation, elytra, physics = measure_realisation(fitted, drive_map, protocol, physics_beetles, seed, executor)
         fitted, report = fit_response(params, protocol, beetles, seed, realisation, elytra)
         history.append(
             {

@@ -15,6 +15,7 @@ under the same random actions, beside two bare multi-threaded ``mujoco.rollout``
 ``bare_replay``, the very chunks the env stepped (the same K bodies, start states, warm-starts
 and controls) replayed, and ``bare_batched``, K bodies under the constant bench drive; the ratios
 are to the single physics env above (``physics_batched_vs_env``) and to those ceilings.
+Last, ``ray_scaling``: a batch of physics trials on an embedded Ray instance, 2 CPUs against 1.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from beetle_sim.walker import Walker
 
 BATCH_ENVS = 256
 PHYSICS_BATCH = 8
+RAY_BEETLES = 8
 BENCH_DRIVE = Drive(forward=0.6, turn=0.2)
 """A walking, gently turning beetle: all legs stepping, contacts changing."""
 
@@ -180,6 +182,44 @@ def run_batched_physics(seconds: float, repeats: int) -> dict:
     }
 
 
+def _time_units(ex, units: list, cpus: int) -> float:
+    from beetle_sim.experiments.sweep import run_chunk
+
+    started = time.perf_counter()
+    for _ in ex.stream(run_chunk, units, cpus=cpus):
+        pass
+    return time.perf_counter() - started
+
+
+def run_ray_scaling(repeats: int) -> dict:
+    """The same batch of physics trials (``RAY_BEETLES`` beetles, one trial each) on an embedded
+    Ray instance of two CPUs: as the sweep runs it (one chunk whose bodies step on 2 cores against
+    1) and as two single-core tasks of half the beetles each against one task of all of them.
+    Ray's start-up and the workers' imports are outside the timing (a warm-up run first)."""
+    from beetle_sim.executor import Executor
+    from beetle_sim.experiments.protocol import SweepConfig, design
+    from beetle_sim.experiments.sweep import split
+
+    config = SweepConfig(beetles=RAY_BEETLES, trials=1)
+    work = [([spec], None) for spec in design(config)]
+    halves = split(work, 2)
+    with Executor(2) as ex:
+        ex.start()
+        _time_units(ex, [(config, half, 1) for half in halves], 1)  # both workers import and warm up
+        one, threads, tasks = [], [], []
+        for _ in range(repeats):
+            one.append(_time_units(ex, [(config, work, 1)], 1))
+            threads.append(_time_units(ex, [(config, work, 2)], 2))
+            tasks.append(_time_units(ex, [(config, half, 1) for half in halves], 1))
+    one_s = statistics.median(one)
+    return {
+        "ray_scaling": one_s / statistics.median(threads),
+        "ray_scaling_tasks": one_s / statistics.median(tasks),
+        "ray_one_worker_s": one_s,
+        "ray_beetles": RAY_BEETLES,
+    }
+
+
 def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
     """The benchmark itself; returns real-time factors and per-step times."""
     from beetle_sim.envs.batched import BatchedReducedEnv
@@ -243,6 +283,7 @@ def run(args: argparse.Namespace) -> dict:
     if allowed is not None:
         os.sched_setaffinity(0, allowed)  # the batched physics runs on every core
     result.update(run_batched_physics(args.seconds, args.repeats))
+    result.update(run_ray_scaling(args.repeats))
     result["physics_batched_vs_env"] = result["physics_batched_rtf"] / result["env_rtf"]
     result.update({"cpu": cpu, "machine": platform.processor() or platform.machine(), "mujoco": mujoco.__version__})
     print(f"bench: {args.seconds:g} simulated s per case, median of {args.repeats}, one core (cpu {cpu})")
@@ -266,6 +307,11 @@ def run(args: argparse.Namespace) -> dict:
         f"{100 * result['physics_batched_vs_replay']:.0f} % of a bare multi-threaded rollout of the same "
         f"chunks, {result['bare_replay_rtf']:.1f}; {100 * result['physics_batched_vs_bare']:.0f} % of one "
         f"under the constant bench drive, {result['bare_batched_rtf']:.1f})"
+    )
+    print(
+        f"ray     {result['ray_scaling']:.2f}x  ({RAY_BEETLES} physics trials on 2 Ray CPUs against 1, "
+        f"{result['ray_one_worker_s']:.1f} s on one, the bodies stepped by threads as the sweep does; "
+        f"as two single-core tasks: {result['ray_scaling_tasks']:.2f}x)"
     )
     print(
         f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping; the sine-path env adds "

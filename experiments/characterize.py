@@ -27,7 +27,7 @@ from beetle_sim.characterization import (
     CharacterizationResult,
     run_characterization,
 )
-from beetle_sim.experiments.options import add_backend, add_seed, add_workers, bounded_int, output_folder
+from beetle_sim.experiments.options import add_backend, add_seed, add_workers, bounded_int, executor, output_folder
 from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.reference import load_table_s1
 
@@ -53,7 +53,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     )
     add_seed(p, help="schedules and free behaviour")
     add_seed(p, "--population", help="population seed: which beetles")
-    add_workers(p, "processes (beetles run in parallel)")
+    add_workers(p)
     add_backend(p)
     p.add_argument("--out", type=output_folder, default=Path("out/characterize"), help="output folder")
     p.set_defaults(run=run)
@@ -149,14 +149,9 @@ def run(args: argparse.Namespace) -> dict:
     )
     started = time.perf_counter()
     beetle = make_beetle(args.backend, args.population)
-    with tqdm(total=protocol.beetles, desc="characterize", unit="beetle", disable=None) as bar:
+    with executor(args) as ex, tqdm(total=protocol.beetles, desc="characterize", unit="beetle", disable=None) as bar:
         result = run_characterization(
-            protocol,
-            beetle,
-            args.population,
-            args.seed,
-            args.workers,
-            progress=lambda done, total: bar.update(1),
+            protocol, beetle, args.population, args.seed, ex, progress=lambda done, total: bar.update(1)
         )
     wall = time.perf_counter() - started
     rows = result.table_s1(protocol.outlier_sd)

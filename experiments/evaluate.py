@@ -14,7 +14,7 @@ from pathlib import Path
 from beetle_sim import jsonio
 from beetle_sim.controllers.policy import file_sha256, inspect_archive, load_policy
 from beetle_sim.experiments.comparison import summarize
-from beetle_sim.experiments.options import add_backend, add_design, add_seed, add_workers, output_folder
+from beetle_sim.experiments.options import add_backend, add_design, add_seed, add_workers, executor, output_folder
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
 from beetle_sim.experiments.report import success_text, write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
@@ -49,7 +49,8 @@ def run_evaluate(args: argparse.Namespace) -> dict:
         policy=str(args.policy),
         policy_sha256=file_sha256(args.policy),
     )
-    records, info = one_sweep(config, args.out, args.workers)
+    with executor(args) as ex:
+        records, info = one_sweep(config, args.out, ex)
     result = write_sweep_outputs(records, config, args.out, info)
     groups = summarize(records, uses_kp=False)
     print(

@@ -10,7 +10,7 @@ import argparse
 import json
 
 from beetle_sim.drive_map import load_drive_map
-from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, add_seed, add_workers, output_file
+from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, add_seed, add_workers, executor, output_file
 from beetle_sim.fit import fit_with_physics, fitted_values
 from beetle_sim.model_files import assets_dir
 
@@ -20,7 +20,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--beetles", type=int, default=400, help="Monte-Carlo beetles of the likelihood")
     p.add_argument("--physics-beetles", type=int, default=48, help="beetles of the physics realisation stage")
     add_seed(p)
-    add_workers(p, "processes for the physics stage")
+    add_workers(p)
     p.add_argument("--out", type=output_file, default=None, help="file to write (default: the assets file)")
     p.set_defaults(run=run_fit)
 
@@ -30,13 +30,10 @@ def run_fit(args: argparse.Namespace) -> dict:
         if not low <= getattr(args, name) <= high:
             raise ValueError(f"--{name.replace('_', '-')} must be in [{low}, {high}], got {getattr(args, name)}")
     out = args.out or assets_dir() / "response_fit.json"
-    params, report = fit_with_physics(
-        load_drive_map(),
-        beetles=args.beetles,
-        physics_beetles=args.physics_beetles,
-        seed=args.seed,
-        workers=args.workers,
-    )
+    with executor(args) as ex:
+        params, report = fit_with_physics(
+            load_drive_map(), beetles=args.beetles, physics_beetles=args.physics_beetles, seed=args.seed, executor=ex
+        )
     out.write_text(json.dumps({"fitted": fitted_values(params), "report": report}, indent=1) + "\n")
     print("fit to Table S1 (simulated method of moments; see beetle_sim/fit.py for the likelihood)")
     print(f"{'antenna':<8}{'bin (Hz)':>9}{'fit mean':>10}{'paper':>8}{'fit SD':>9}{'paper':>8}")

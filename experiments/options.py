@@ -88,8 +88,27 @@ def output_file(text: str) -> Path:
     return path
 
 
-def add_workers(parser: argparse.ArgumentParser, what: str = "cores the beetles' bodies step on") -> None:
-    parser.add_argument("--workers", type=bounded_int(1, MAX_WORKERS), default=2, help=f"{what} (default 2)")
+def add_workers(parser: argparse.ArgumentParser) -> None:
+    """``--workers`` and ``--address``: where the command's parallel work runs (``executor``)."""
+    parser.add_argument(
+        "--workers",
+        type=bounded_int(1, MAX_WORKERS),
+        default=2,
+        help="Ray workers of an embedded local Ray instance (default 2); 1 runs in this process, without Ray",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="join the running Ray cluster at this address (ray start --head prints it) instead; "
+        "default: $RAY_ADDRESS if set",
+    )
+
+
+def executor(args: argparse.Namespace):
+    """The ``Executor`` of a command's ``--workers`` and ``--address`` (Ray starts on first use)."""
+    from beetle_sim.executor import Executor
+
+    return Executor(args.workers, args.address)
 
 
 def add_backend(parser: argparse.ArgumentParser, default: str = "physics") -> None:

@@ -11,6 +11,7 @@ import hashlib
 import json
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -209,10 +210,10 @@ class TrialBatch:
             return self._load_policy()
         return make_controller(self.config.controller, path, kp=spec.kp, seed=spec.seed, **self._controller_kwargs())
 
-    def run(self, work, on_record) -> None:
+    def records(self, work) -> Iterator[dict]:
         """Run ``work``: (specs, session) per beetle, its remaining trials in order and its
         session after the trial before them (None: a new session). Each finished trial's
-        record goes to ``on_record`` at once."""
+        record is yielded at once."""
         from collections import deque
 
         waiting = deque((deque(specs), session) for specs, session in work if specs)
@@ -256,7 +257,7 @@ class TrialBatch:
                         k = int(rows[j])
                         record = self._record(running[k], infos[j], k, time.perf_counter() - started[k])
                         sessions[k] = record["session_after"]
-                        on_record(record)
+                        yield record
                         start(k)
                 rows = np.array([k for k in halves[h] if running[k] is not None], dtype=int)
                 pending[h] = self.task.start_step(rows, self._act(controllers, obs, rows)) if len(rows) else None
@@ -282,9 +283,8 @@ class TrialBatch:
 
     def run_one(self, spec: TrialSpec, session: dict | None = None) -> dict:
         """One trial on slot 0; ``session`` is the beetle's state after its previous trial."""
-        records: list[dict] = []
-        self.run([([spec], session)], records.append)
-        return records[0]
+        [record] = self.records([([spec], session)])
+        return record
 
     def close(self) -> None:
         walker = getattr(self.task.beetles.body, "walker", None)

@@ -1,16 +1,18 @@
 """Running the replication sweep: the beetles batched, written as it goes, resumable.
 
-The pending beetles run together in one ``TrialBatch`` (one slot per beetle, their bodies
-stepped together on ``--workers`` cores on the physics backend). Each finished trial is appended
-at once (flushed and fsynced) as one JSON line to its beetle's record file
-``DIR/records/beetle_NNN.jsonl``; only this process writes them. A beetle's trials run in order,
-because attenuation carries over; every record holds the session state after its trial, so a
-rerun restores it and continues with the next trial, never redoing or losing one. A truncated
-last line (a kill mid-write) is dropped and its trial rerun; any other damage (a bad line, a
-duplicated or misplaced record, one of another configuration) is refused with the file and line.
-A lock on ``DIR`` is held while a
-sweep runs, so two sweeps never write one folder; ``DIR/sweep.json`` holds the configuration and
-version, and a rerun with other arguments refuses it.
+The pending beetles run on an ``Executor`` (``beetle_sim.executor``): with one worker all of
+them in one ``TrialBatch`` here (one slot per beetle); on Ray one chunk of about equal work per
+node, its ``TrialBatch`` stepping the bodies on the node's cores. Each finished trial streams
+back to this process, the driver, which appends it at once (flushed and fsynced) as one JSON
+line to its beetle's record file ``DIR/records/beetle_NNN.jsonl``; workers never write the
+folder. A beetle's trials run in order, because attenuation carries over; every record holds the
+session state after its trial, so a rerun restores it and continues with the next trial, never
+redoing or losing one; a chunk rerun after its node died resends records already written, and
+they are skipped. A truncated last line (a kill mid-write) is dropped and its trial rerun; any
+other damage (a bad line, a duplicated or misplaced record, one of another configuration) is
+refused with the file and line. A lock on ``DIR`` is held while a sweep runs, so two sweeps never
+write one folder; ``DIR/sweep.json`` holds the configuration and version, and a rerun with other
+arguments refuses it.
 """
 
 from __future__ import annotations
@@ -21,11 +23,13 @@ import json
 import os
 import shutil
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from tqdm import tqdm
 
 from beetle_sim import jsonio
+from beetle_sim.executor import Executor
 from beetle_sim.experiments.protocol import SweepConfig, TrialBatch, design
 
 MAX_SLOTS = 64
@@ -143,8 +147,9 @@ def _exclusive(out: Path):
         os.close(fd)  # releases the lock
 
 
-def run_sweep(config: SweepConfig, out: Path, workers: int = 2, progress=None) -> list[dict]:
-    """Run (or resume) the sweep into ``out``; return every record, beetle by beetle.
+def run_sweep(config: SweepConfig, out: Path, executor: Executor | None = None, progress=None) -> list[dict]:
+    """Run (or resume) the sweep into ``out`` on ``executor`` (default: here, one process);
+    return every record, beetle by beetle.
 
     Everything is checked before anything is written: the folder's metadata, every record (see
     ``read_records``), and the configuration itself (the batch is built: controller, policy,
@@ -159,17 +164,40 @@ def run_sweep(config: SweepConfig, out: Path, workers: int = 2, progress=None) -
     if not os.access(out, os.W_OK):
         raise ValueError(f"--out {out} is not writable")
     try:
-        return _run_sweep(config, out, workers, progress)
+        return _run_sweep(config, out, executor or Executor(), progress)
     except BaseException:
         if created and not (out / "sweep.json").exists():  # refused before it began: leave nothing
             shutil.rmtree(out, ignore_errors=True)
         raise
 
 
-def _run_sweep(config: SweepConfig, out: Path, workers: int, progress) -> list[dict]:
+def run_chunk(unit: tuple[SweepConfig, list, int]) -> Iterator[dict]:
+    """One executor unit: a chunk of beetles' remaining trials in one ``TrialBatch`` whose bodies
+    step on ``threads`` cores, each record yielded as its trial ends."""
+    config, chunk, threads = unit
+    batch = TrialBatch(config, slots=min(len(chunk), MAX_SLOTS), threads=threads)
+    try:
+        yield from batch.records(chunk)
+    finally:
+        batch.close()
+
+
+def split(work: list, parts: int) -> list[list]:
+    """``work`` (one item per beetle) in at most ``parts`` chunks of about equal trial counts,
+    each keeping its beetles in order (largest first, each to the lightest chunk)."""
+    chunks: list[list] = [[] for _ in range(min(parts, len(work)))]
+    loads = [0] * len(chunks)
+    for item in sorted(work, key=lambda item: -len(item[0])):
+        lightest = loads.index(min(loads))
+        chunks[lightest].append(item)
+        loads[lightest] += len(item[0])
+    return [sorted(c, key=lambda item: item[0][0].beetle) for c in chunks]
+
+
+def _run_sweep(config: SweepConfig, out: Path, executor: Executor, progress) -> list[dict]:
     with _exclusive(out):
         check_folder(config, out)
-        work, files, finished, repairs = [], {}, 0, []
+        work, finished, repairs = [], set(), []
         specs = design(config)
         for b in range(config.beetles):
             path = record_file(out, b)
@@ -177,34 +205,42 @@ def _run_sweep(config: SweepConfig, out: Path, workers: int, progress) -> list[d
             if len(done) > config.trials:
                 raise ValueError(f"{path}: {len(done)} records, more than --trials {config.trials}")
             repairs.append((path, done))
-            finished += len(done)
+            finished.update((b, r["trial"]) for r in done)
             todo = [s for s in specs if s.beetle == b][len(done) :]
             if todo:
                 work.append((todo, done[-1]["session_after"] if done else None))
-        batch = TrialBatch(config, slots=min(len(work), MAX_SLOTS), threads=workers) if work else None
+        if work:  # the configuration and the workers are checked here, before any file is written
+            TrialBatch(config, slots=1).close()
+            executor.start()
         prepare(config, out)
         for path, done in repairs:
             _repair(path, done)
         if progress is not None:
-            progress(finished)
-        if batch is not None:
-            try:
-                with contextlib.ExitStack() as stack:
-
-                    def write(record: dict) -> None:
-                        b = record["beetle"]
-                        if b not in files:
-                            files[b] = stack.enter_context(record_file(out, b).open("a"))
-                        f = files[b]
-                        f.write(jsonio.dumps(record) + "\n")
-                        f.flush()
-                        os.fsync(f.fileno())
-                        if progress is not None:
-                            progress(1)
-
-                    batch.run(work, write)
-            finally:
-                batch.close()
+            progress(len(finished))
+        if not work:
+            return load_all(config, out)
+        # One chunk per node, its bodies stepped on the node's cores by threads: one process
+        # batches its beetles' physics best (measured: two single-core chunks of a 19-beetle sweep
+        # took 23.6 and 20.5 s, the whole batch on two threads 21.6 s).
+        cpus = min(executor.nodes())
+        chunks = split(work, len(executor.nodes()))
+        units = [(config, chunk, cpus) for chunk in chunks]
+        with contextlib.ExitStack() as stack:
+            files = {}
+            for _, record in executor.stream(run_chunk, units, cpus=cpus):
+                key = (record["beetle"], record["trial"])
+                if key in finished:  # a chunk rerun after its node died repeats what it had sent
+                    continue
+                b = record["beetle"]
+                if b not in files:
+                    files[b] = stack.enter_context(record_file(out, b).open("a"))
+                f = files[b]
+                f.write(jsonio.dumps(record) + "\n")
+                f.flush()
+                os.fsync(f.fileno())
+                finished.add(key)
+                if progress is not None:
+                    progress(1)
     return load_all(config, out)
 
 
@@ -215,12 +251,12 @@ def load_all(config: SweepConfig, out: Path) -> list[dict]:
     return records
 
 
-def one_sweep(config: SweepConfig, out: Path, workers: int) -> tuple[list[dict], dict]:
+def one_sweep(config: SweepConfig, out: Path, executor: Executor) -> tuple[list[dict], dict]:
     total = config.beetles * config.trials
     before = {(r["beetle"], r["trial"]) for r in load_all(config, out)} if (out / "sweep.json").is_file() else set()
     started = time.perf_counter()
     with tqdm(total=total, desc=f"sweep {out.name}", unit="trial", disable=None) as bar:
-        records = run_sweep(config, out, workers=workers, progress=bar.update)
+        records = run_sweep(config, out, executor, progress=bar.update)
     wall = time.perf_counter() - started
     ran = [r for r in records if (r["beetle"], r["trial"]) not in before]
     simulated_now = sum(r["navigation_time_s"] for r in ran)
@@ -229,7 +265,8 @@ def one_sweep(config: SweepConfig, out: Path, workers: int) -> tuple[list[dict],
         "trials_run": len(ran),
         "wall_s": wall,
         "simulated_s": sum(r["navigation_time_s"] for r in records),
-        "workers": workers,
+        "workers": executor.workers,
+        "ray_address": executor.address,
         "simulated_per_wall_s": simulated_now / max(wall, 1e-9),
     }
 

@@ -7,7 +7,15 @@ from dataclasses import replace
 
 from beetle_sim import jsonio
 from beetle_sim.experiments import report
-from beetle_sim.experiments.options import add_backend, add_design, add_seed, add_workers, output_folder, parse_vary
+from beetle_sim.experiments.options import (
+    add_backend,
+    add_design,
+    add_seed,
+    add_workers,
+    executor,
+    output_folder,
+    parse_vary,
+)
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.report import write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
@@ -51,7 +59,12 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         fixed_hz=args.fixed_hz,
         backend=args.backend,
     )
-    records, info = one_sweep(config, args.out, args.workers)
+    with executor(args) as ex:
+        return _run(args, config, variants, ex)
+
+
+def _run(args: argparse.Namespace, config: SweepConfig, variants: list, ex) -> dict:
+    records, info = one_sweep(config, args.out, ex)
     result = write_sweep_outputs(records, config, args.out, info)
     print(
         f"{info['trials']} trials: this run took {info['wall_s']:.0f} s for {info['trials_run']} of them on "
@@ -69,7 +82,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
     for name, value in variants:
         varied = replace(config, response_overrides={name: value})
         sub_out = args.out / "vary" / f"{name}={value:g}"
-        sub_records, sub_info = one_sweep(varied, sub_out, args.workers)
+        sub_records, sub_info = one_sweep(varied, sub_out, ex)
         sub = write_sweep_outputs(sub_records, varied, sub_out, sub_info)
         sensitivity.append({"param": name, "value": value, **sub})
     if sensitivity:

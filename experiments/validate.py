@@ -26,7 +26,7 @@ from beetle_sim import jsonio
 from beetle_sim.beetle import make_beetle
 from beetle_sim.characterization import CharacterizationProtocol, run_characterization
 from beetle_sim.experiments.comparison import summarize
-from beetle_sim.experiments.options import add_seed, add_workers, bounded_int, output_folder
+from beetle_sim.experiments.options import add_seed, add_workers, bounded_int, executor, output_folder
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
 from beetle_sim.experiments.sweep import one_sweep
 
@@ -112,10 +112,10 @@ def characterization_checks(physics: dict, reduced: dict) -> list[dict]:
     return checks
 
 
-def characterize(backend: str, beetles: int, seed: int, workers: int) -> dict:
+def characterize(backend: str, beetles: int, seed: int, ex) -> dict:
     protocol = CharacterizationProtocol(beetles=beetles)
     started = time.perf_counter()
-    result = run_characterization(protocol, make_beetle(backend), 0, seed, workers)
+    result = run_characterization(protocol, make_beetle(backend), 0, seed, ex)
     return {
         "table_s1": result.table_s1(protocol.outlier_sd),
         "elytra_gain_mm_s": float(np.mean(result.elytra_gain_mm_s)),
@@ -154,15 +154,20 @@ def validation_md(checks: list[dict], timing: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> dict:
+    with executor(args) as ex:
+        return _run(args, ex)
+
+
+def _run(args: argparse.Namespace, ex) -> dict:
     sweeps, timing = {}, {}
     for backend in ("physics", "reduced"):
         config = SweepConfig(beetles=args.beetles, seed=args.seed, backend=backend)
         started = time.perf_counter()
-        records, info = one_sweep(config, args.out / f"sweep_{backend}", args.workers)
+        records, info = one_sweep(config, args.out / f"sweep_{backend}", ex)
         sweeps[backend] = records
         timing.setdefault("P-controller sweep", {})[f"{backend}_wall_s"] = time.perf_counter() - started
         timing["P-controller sweep"][f"{backend}_rtf"] = info["simulated_per_wall_s"]
-    chars = {b: characterize(b, args.characterize_beetles, args.seed, args.workers) for b in ("physics", "reduced")}
+    chars = {b: characterize(b, args.characterize_beetles, args.seed, ex) for b in ("physics", "reduced")}
     timing["Table S1 characterisation"] = {
         **{f"{b}_wall_s": c["wall_s"] for b, c in chars.items()},
         **{f"{b}_rtf": c["simulated_s"] / c["wall_s"] for b, c in chars.items()},

@@ -216,27 +216,36 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_characterisation_workers_die_with_a_killed_parent(tmp_path):
-    """SIGKILL the command mid-run: its pool workers end with it, not after their beetles."""
+def _ray_workers(proc) -> dict[int, str]:
+    """Wait until two Ray workers of ``proc`` run a task; return every process below it."""
     import time
 
     from tests.conftest import _descendants
 
-    args = ["characterize", "--beetles", "8", "--stimuli", "60", "--workers", "2", "--out", str(tmp_path)]
-    proc = subprocess.Popen([*EXE, *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline, workers = time.time() + 60, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.2)
-        workers = [pid for pid, cmd in _descendants(proc.pid) if "multiprocessing" in cmd]
-    assert len(workers) >= 2, "the pool did not start"
+        below = dict(_descendants(proc.pid))
+        workers = [pid for pid, cmd in below.items() if cmd.startswith("ray::") and "IDLE" not in cmd]
+    assert len(workers) >= 2, "the Ray workers did not start"
+    return dict(_descendants(proc.pid))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_characterisation_workers_die_with_a_killed_parent(tmp_path):
+    """SIGKILL the command mid-run: its Ray workers, and the embedded Ray instance, end with it."""
+    import time
+
+    args = ["characterize", "--beetles", "8", "--stimuli", "60", "--workers", "2", "--out", str(tmp_path)]
+    proc = subprocess.Popen([*EXE, *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    everything = _ray_workers(proc)
     time.sleep(2.0)  # both are inside a beetle now
     proc.kill()
     proc.wait()
-    deadline = time.time() + 5.0
-    while time.time() < deadline and any(_alive(pid) for pid in workers):
+    deadline = time.time() + 10.0
+    while time.time() < deadline and any(_alive(pid) for pid in everything):
         time.sleep(0.1)
-    assert not any(_alive(pid) for pid in workers)
+    assert not [cmd for pid, cmd in everything.items() if _alive(pid)]  # Ray's own processes too
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -245,20 +254,16 @@ def test_ctrl_c_stops_a_characterisation_at_once(tmp_path):
     import signal
     import time
 
-    from tests.conftest import _descendants
-
     args = ["characterize", "--beetles", "8", "--stimuli", "300", "--workers", "2", "--out", str(tmp_path)]
     proc = subprocess.Popen([*EXE, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline, workers = time.time() + 60, []
-    while time.time() < deadline and len(workers) < 2:
-        time.sleep(0.2)
-        workers = [pid for pid, cmd in _descendants(proc.pid) if "multiprocessing" in cmd]
-    assert len(workers) >= 2, "the pool did not start"
+    everything = _ray_workers(proc)
     time.sleep(2.0)
     started = time.time()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert time.time() - started < 4.0, "waited for queued beetles"
     assert proc.returncode == 130 and "interrupted" in err
-    time.sleep(0.5)
-    assert not any(_alive(pid) for pid in workers)
+    deadline = time.time() + 10.0
+    while time.time() < deadline and any(_alive(pid) for pid in everything):
+        time.sleep(0.1)
+    assert not [cmd for pid, cmd in everything.items() if _alive(pid)]

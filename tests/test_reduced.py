@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env
 import beetle_sim  # noqa: F401
 from beetle_sim.controllers import PController
 from beetle_sim.envs import SinePathEnv
+from beetle_sim.executor import Executor
 
 
 def _trials(backend: str, n: int = 6) -> list[tuple[bool, float]]:
@@ -51,7 +52,7 @@ def test_reduced_backend_reproduces_the_physics_table_s1():
     SDs within 35 %, elytra gain within 20 %. ``beetle-sim validate-reduced`` runs 100 beetles."""
     from beetle_sim.experiments.validate import characterization_checks, characterize
 
-    physics, reduced = characterize("physics", 16, 0, 1), characterize("reduced", 16, 0, 1)
+    physics, reduced = characterize("physics", 16, 0, Executor()), characterize("reduced", 16, 0, Executor())
     checks = characterization_checks(physics, reduced)
     means = [c for c in checks if "mean" in c["check"]]
     deltas = [abs(c["reduced"] - c["physics"]) for c in means]

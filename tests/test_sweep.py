@@ -194,14 +194,14 @@ def test_a_batched_trial_is_the_trial_run_alone():
     together: list[dict] = []
     batch = TrialBatch(config, slots=3, threads=2)
     try:
-        batch.run(work, together.append)
+        together.extend(batch.records(work))
     finally:
         batch.close()
     alone: list[dict] = []
     single = TrialBatch(config, slots=1, threads=1)
     try:
         for item in work:
-            single.run([item], alone.append)
+            alone.extend(single.records([item]))
     finally:
         single.close()
     key = lambda r: (r["beetle"], r["trial"])  # noqa: E731
@@ -222,7 +222,7 @@ def test_a_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path):
     out = tmp_path / "sweep"
     out.mkdir()
     with _exclusive(out), pytest.raises(ValueError, match="another sweep is running"):
-        run_sweep(SweepConfig(beetles=1, trials=1, backend="reduced"), out, workers=1)
+        run_sweep(SweepConfig(beetles=1, trials=1, backend="reduced"), out)
 
 
 def _strict_json(text: str):

@@ -1,0 +1,205 @@
+"""One executor for every parallel command: Ray.
+
+``Executor(workers, address)`` runs units of work (a chunk of a sweep's beetles, one beetle of a
+characterisation) and streams what they produce back to the caller, in the order it is produced:
+
+- one worker and no address: the units run here, in this process, one after another (a single
+  trial, ``make demo`` and ``--workers 1`` never start Ray);
+- otherwise an embedded local Ray instance with ``workers`` CPUs, started on first use and shut
+  down on close, or the running cluster at ``address`` (``--address``, or ``RAY_ADDRESS``),
+  joined and left running. Each unit is one Ray task holding one CPU.
+
+A unit's function may be a generator: its items reach the driver as they are yielded (a Ray
+streaming generator), so the driver, and only the driver, writes each result as it arrives and a
+cluster needs no shared filesystem. A unit whose node dies is retried on another (Ray's
+``max_retries``) and starts again from its beginning: its items may arrive twice, identical
+(same seeds), and the caller keys them (a sweep's records by beetle and trial).
+
+Every task first checks that its worker runs the driver's beetle-sim: the version and a hash of
+the model files (:func:`fingerprint`); a worker that differs is refused with both named.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import inspect
+import os
+import socket
+import sys
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+MAX_RETRIES = 3
+"""Times a unit is rerun after its worker or node dies (errors the unit raises are not retried)."""
+EMBEDDED_SYSTEM_CONFIG = {
+    # Ray lowers its workers' priority (niceness 15) by default; here they are the work.
+    "worker_niceness": 0,
+    # The instance dies with its driver (the kernel ends gcs_server and the raylet); Ray's agents
+    # then try to reach the gone GCS for this long before they exit (default 60 s).
+    "gcs_rpc_server_reconnect_timeout_s": 3,
+}
+"""The embedded local instance's settings (a joined cluster keeps its own)."""
+
+
+@functools.cache
+def fingerprint() -> dict:
+    """This process's beetle-sim: its version and the SHA-256 of every model file it loads."""
+    from beetle_sim import __version__
+    from beetle_sim.model_files import assets_dir
+
+    root = assets_dir()
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return {"version": __version__, "assets_sha256": digest.hexdigest()}
+
+
+class EnvironmentMismatch(ValueError):
+    """A worker whose beetle-sim (version or model files) is not the driver's."""
+
+
+def _describe(print_: dict) -> str:
+    return f"beetle-sim {print_['version']} with assets {print_['assets_sha256'][:12]}"
+
+
+def check_fingerprint(expected: dict) -> None:
+    """Refuse to work for a driver whose beetle-sim differs from this process's."""
+    mine = fingerprint()
+    if mine != expected:
+        raise EnvironmentMismatch(
+            f"worker {socket.gethostname()} (pid {os.getpid()}) runs {_describe(mine)}, the driver "
+            f"{_describe(expected)}: install the same beetle-sim on every node"
+        )
+
+
+def _unit(expected: dict, fn: Callable, arg) -> Iterator:
+    """What a task runs: the check, then the unit, its items one by one."""
+    check_fingerprint(expected)
+    result = fn(arg)
+    if inspect.isgenerator(result):
+        yield from result
+    else:
+        yield result
+
+
+class Executor:
+    """Runs units here (``workers = 1``, no address) or as Ray tasks; see the module docstring."""
+
+    def __init__(self, workers: int = 1, address: str | None = None):
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"--workers must be a positive integer, got {workers!r}")
+        self.workers = workers
+        self.address = address or os.environ.get("RAY_ADDRESS") or None
+        self.local = workers == 1 and self.address is None
+        self._owns_ray = False
+        self._guard = None
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _ray(self):
+        import ray
+
+        if not ray.is_initialized():
+            options = {"include_dashboard": False, "logging_level": "ERROR", "log_to_driver": False}
+            if self.address is not None:
+                ray.init(address=self.address, **options)
+            else:
+                from beetle_sim.processes import descendants, guard
+
+                linux = sys.platform.startswith("linux")
+                before = set(descendants(os.getpid())) if linux else set()
+                ray.init(num_cpus=self.workers, _system_config=EMBEDDED_SYSTEM_CONFIG, **options)
+                self._owns_ray = True
+                if linux:
+                    # The kernel ends gcs_server and the raylet with us; Ray's agents below the
+                    # raylet would linger a minute after a SIGKILL of this process: a guard ends them.
+                    self._guard = guard([p for p in descendants(os.getpid()) if p not in before])
+            self._check_nodes(ray)
+        return ray
+
+    @staticmethod
+    def _check_nodes(ray) -> None:
+        """Before any work: one check task pinned to every node with CPUs, so a node with another
+        beetle-sim is refused at the start (every task checks again, for nodes that join later)."""
+        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+        check = ray.remote(num_cpus=1, max_retries=0)(check_fingerprint)
+        nodes = [n["NodeID"] for n in ray.nodes() if n.get("Alive") and n.get("Resources", {}).get("CPU", 0) >= 1]
+        refs = [
+            check.options(scheduling_strategy=NodeAffinitySchedulingStrategy(node, soft=False)).remote(fingerprint())
+            for node in nodes
+        ]
+        try:
+            ray.get(refs)
+        except ray.exceptions.RayTaskError as err:
+            cause = getattr(err, "cause", None)
+            if isinstance(cause, Exception):
+                raise cause from None
+            raise
+
+    def start(self) -> None:
+        """Start or join Ray now (else on first use) and check every node's beetle-sim."""
+        if not self.local:
+            self._ray()
+
+    def nodes(self) -> list[int]:
+        """The CPUs of each node that can take work: ``[1]`` here, ``[workers]`` for the embedded
+        instance, every live node's CPUs on a cluster."""
+        if self.local:
+            return [1]
+        ray = self._ray()
+        cpus = [int(n["Resources"].get("CPU", 0)) for n in ray.nodes() if n.get("Alive")]
+        return [c for c in cpus if c >= 1] or [1]
+
+    def stream(self, fn: Callable, units: Iterable, cpus: int = 1) -> Iterator[tuple[int, Any]]:
+        """``(unit index, item)`` for every item every unit produces, as produced. ``fn`` is a
+        module-level function (workers import it by name) of one picklable argument; each unit
+        holds ``cpus`` CPUs of its node while it runs."""
+        units = list(units)
+        expected = fingerprint()
+        if self.local:
+            for i, unit in enumerate(units):
+                for item in _unit(expected, fn, unit):
+                    yield i, item
+            return
+        ray = self._ray()
+        remote = ray.remote(num_cpus=cpus, max_retries=MAX_RETRIES)(_unit)
+        generators = [remote.remote(expected, fn, unit) for unit in units]
+        index = {id(g): i for i, g in enumerate(generators)}
+        pending = list(generators)
+        try:
+            while pending:
+                [ready], _ = ray.wait(pending, num_returns=1)
+                try:
+                    ref = next(ready)
+                except StopIteration:
+                    pending.remove(ready)
+                    continue
+                try:
+                    item = ray.get(ref)
+                except ray.exceptions.RayTaskError as err:
+                    cause = getattr(err, "cause", None)
+                    if isinstance(cause, Exception):  # the unit's own error, as raised there
+                        raise cause from None
+                    raise
+                yield index[id(ready)], item
+        except BaseException:  # an error, Ctrl-C or a closed stream: stop the rest now
+            for g in pending:
+                ray.cancel(g, force=True)
+            raise
+
+    def close(self) -> None:
+        if self._owns_ray:
+            import ray
+
+            ray.shutdown()
+            self._owns_ray = False
+        if self._guard is not None:  # whatever the shutdown left goes now
+            self._guard.stdin.close()
+            self._guard.wait()
+            self._guard = None

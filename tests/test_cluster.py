@@ -1,0 +1,117 @@
+"""The sweep on a two-node Ray cluster inside this machine (``ray.cluster_utils.Cluster``): the
+same table as one process, a node lost mid-sweep loses no trial, a killed driver resumes, and a
+worker with another beetle-sim is refused."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import ray
+from ray.cluster_utils import Cluster
+
+from beetle_sim import executor as executor_module
+from beetle_sim.executor import Executor
+from beetle_sim.experiments.cli import main
+from beetle_sim.experiments.protocol import SweepConfig
+from beetle_sim.experiments.sweep import run_sweep
+
+SMALL = ["--beetles", "6", "--trials", "3", "--backend", "reduced"]
+CONFIG = SweepConfig(beetles=6, trials=3, backend="reduced")
+EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
+# Nodes that die are noticed within about a second (the default health check takes ~30 s).
+FAST_FAILURE = {"health_check_period_ms": 200, "health_check_failure_threshold": 3, "health_check_timeout_ms": 500}
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    c = Cluster(
+        initialize_head=True,
+        head_node_args={"num_cpus": 0, "include_dashboard": False, "_system_config": FAST_FAILURE},
+    )
+    for _ in range(2):
+        c.add_node(num_cpus=1)
+    c.wait_for_nodes()
+    yield c
+    ray.shutdown()
+    c.shutdown()
+
+
+@pytest.fixture(scope="module")
+def one_process(tmp_path_factory):
+    """The reference: the same sweep in one process, without Ray."""
+    out = tmp_path_factory.mktemp("one") / "sweep"
+    main(["sweep", *SMALL, "--workers", "1", "--out", str(out)])
+    return (out / "table_s2.csv").read_text()
+
+
+def _workers(cluster) -> list:
+    return [n for n in cluster.worker_nodes]
+
+
+def test_a_cluster_sweep_equals_the_one_process_sweep(cluster, one_process, tmp_path):
+    out = tmp_path / "sweep"
+    main(["sweep", *SMALL, "--address", cluster.address, "--out", str(out)])
+    assert (out / "table_s2.csv").read_text() == one_process
+    lines = sum(len(p.read_text().splitlines()) for p in (out / "records").iterdir())
+    assert lines == 6 * 3  # every trial written once, by the driver
+
+
+def test_a_node_removed_mid_sweep_loses_no_trial(cluster, one_process, tmp_path):
+    out = tmp_path / "sweep"
+    seen, removed = [], []
+
+    def progress(n: int) -> None:
+        seen.append(n)
+        if len(seen) == 3 and not removed:  # the second record is in: kill a node that holds work
+            node = _workers(cluster)[0]
+            cluster.remove_node(node, allow_graceful=False)
+            removed.append(node)
+
+    run_sweep(CONFIG, out, Executor(2, cluster.address), progress=progress)
+    assert removed, "the sweep ended before a node could be removed"
+    cluster.add_node(num_cpus=1)  # back to two worker nodes for the tests after
+    cluster.wait_for_nodes()
+    main(["sweep", *SMALL, "--address", cluster.address, "--out", str(out)])  # a rerun finds all done
+    assert (out / "table_s2.csv").read_text() == one_process
+    lines = sum(len(p.read_text().splitlines()) for p in (out / "records").iterdir())
+    assert lines == 6 * 3
+
+
+def test_a_driver_killed_mid_sweep_resumes_to_the_same_table(cluster, one_process, tmp_path):
+    out = tmp_path / "sweep"
+    args = [*EXE, "sweep", *SMALL, "--address", cluster.address, "--out", str(out)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        records = out / "records"
+        if records.is_dir() and sum(len(p.read_text().splitlines()) for p in records.iterdir()) >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    written = sum(len(p.read_text().splitlines()) for p in (out / "records").iterdir())
+    assert written < 6 * 3
+    subprocess.run(args, check=True, capture_output=True)
+    assert (out / "table_s2.csv").read_text() == one_process
+    lines = sum(len(p.read_text().splitlines()) for p in (out / "records").iterdir())
+    assert lines == 6 * 3
+
+
+@pytest.mark.parametrize("field", ["version", "assets_sha256"])
+def test_a_worker_with_another_beetle_sim_is_refused_naming_both(cluster, tmp_path, monkeypatch, capsys, field):
+    mine = executor_module.fingerprint()
+    driver = {**mine, field: "0.0.0-other" if field == "version" else "f" * 64}
+    monkeypatch.setattr(executor_module, "fingerprint", lambda: driver)
+    ray.shutdown()  # the start-up check runs when the driver joins
+    with pytest.raises(SystemExit) as exit_info:
+        main(["sweep", *SMALL, "--address", cluster.address, "--out", str(tmp_path / "sweep")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"runs beetle-sim {mine['version']} with assets {mine['assets_sha256'][:12]}" in err
+    assert f"the driver beetle-sim {driver['version']} with assets {driver['assets_sha256'][:12]}" in err
+    assert len(err.splitlines()) == 1
+    assert not (tmp_path / "sweep").exists()  # refused before anything was written

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The default sweep of this checkout beside the same sweep at an older commit, back to back on
+# this machine, ROUNDS times; prints wall times and checks the tables agree.
+# Usage: tools/sweep_vs.sh COMMIT [ROUNDS] [SWEEP ARGS...]   (from the repository root, after
+# `make test` built .venv). Both runs get the same SWEEP ARGS.
+set -euo pipefail
+COMMIT=$1
+ROUNDS=${2:-2}
+shift $(($# < 2 ? $# : 2))
+ROOT=$(pwd)
+PY=$ROOT/.venv/bin/python
+WORK=$(mktemp -d)
+trap 'git -C "$ROOT" worktree remove --force "$WORK/old" >/dev/null 2>&1 || true; rm -rf "$WORK"' EXIT
+git -C "$ROOT" worktree add --detach "$WORK/old" "$COMMIT" >/dev/null 2>&1
+# The old code as an import tree (the package-dir mapping of pyproject.toml, by hand).
+mkdir -p "$WORK/base"
+cp -r "$WORK/old/beetle_sim" "$WORK/base/"
+for d in envs controllers experiments assets; do cp -r "$WORK/old/$d" "$WORK/base/beetle_sim/$d"; done
+run() {  # name, PYTHONPATH, out, args...
+  local name=$1 path=$2 out=$3 start end
+  shift 3
+  start=$(date +%s.%N)
+  (cd "$WORK" && PYTHONPATH=$path "$PY" -m beetle_sim.experiments.cli sweep "$@" --out "$out" >"$out.log" 2>&1)
+  end=$(date +%s.%N)
+  printf '%s: %.1f s\n' "$name" "$(echo "$end - $start" | bc)"
+}
+for round in $(seq "$ROUNDS"); do
+  run "this checkout, round $round" "" "$WORK/new$round" "$@"
+  run "$COMMIT, round $round" "$WORK/base" "$WORK/base$round" "$@"
+  cmp "$WORK/new$round/table_s2.csv" "$WORK/base$round/table_s2.csv" && echo "round $round: table_s2.csv identical"
+done
