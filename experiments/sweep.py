@@ -222,8 +222,9 @@ def _run_sweep(config: SweepConfig, out: Path, executor: Executor, progress) -> 
         # One chunk per node, its bodies stepped on the node's cores by threads: one process
         # batches its beetles' physics best (measured: two single-core chunks of a 19-beetle sweep
         # took 23.6 and 20.5 s, the whole batch on two threads 21.6 s).
-        cpus = min(executor.nodes())
-        chunks = split(work, len(executor.nodes()))
+        nodes = executor.nodes()
+        cpus = min(nodes)  # a node of 8 CPUs beside nodes of 2 takes four chunks of 2
+        chunks = split(work, sum(n // cpus for n in nodes))
         units = [(config, chunk, cpus) for chunk in chunks]
         with contextlib.ExitStack() as stack:
             files = {}

@@ -2,6 +2,7 @@
 
 import collections
 import json
+import signal
 import subprocess
 import sys
 import time
@@ -92,6 +93,35 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path):
     assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
     lines = [json.loads(x) for b in (0, 1) for x in record_file(broken, b).read_text().splitlines()]
     assert [(r["beetle"], r["trial"]) for r in lines] == [(b, k) for b in (0, 1) for k in range(3)]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path):
+    """SIGINT mid-sweep on embedded Ray: exit 130 with the resume hint within seconds, Ray's
+    processes gone; the rerun ends with the table of an uninterrupted run."""
+    from tests.conftest import _descendants
+    from tests.test_characterize import _alive
+
+    whole, broken = tmp_path / "whole", tmp_path / "broken"
+    _run(whole, "--workers", "1")
+    args = [*EXE, "sweep", *SMALL, "--workers", "2", "--out", str(broken)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (record_file(broken, 0).is_file() or record_file(broken, 1).is_file()):
+        time.sleep(0.05)
+    below = dict(_descendants(proc.pid))
+    assert any(cmd.startswith("ray::") for cmd in below.values()), "no Ray worker ran"
+    started = time.time()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "rerun the same command to resume" in err
+    assert time.time() - started < 10.0
+    deadline = time.time() + 10.0
+    while time.time() < deadline and any(_alive(pid) for pid in below):
+        time.sleep(0.1)
+    assert not [cmd for pid, cmd in below.items() if _alive(pid)]
+    _run(broken, "--workers", "2")
+    assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
 
 
 def test_rerun_with_other_arguments_is_refused(tmp_path, capsys):
