@@ -1,0 +1,40 @@
+"""The executor: the same items here and on Ray, a unit's error reaching the driver as itself,
+and a fingerprint that changes with any model file."""
+
+import math
+import shutil
+
+import pytest
+
+from beetle_sim import executor as executor_module
+from beetle_sim.executor import Executor
+from beetle_sim.model_files import assets_dir
+
+
+@pytest.mark.parametrize("workers", [1, 2], ids=["here", "ray"])
+def test_units_give_their_items_and_their_errors_as_raised(workers):
+    with Executor(workers) as ex:
+        assert ex.local == (workers == 1)
+        assert sorted(ex.stream(math.sqrt, [9.0, 4.0])) == [(0, 3.0), (1, 2.0)]
+        with pytest.raises(ValueError, match="math domain error"):  # not wrapped in a Ray error
+            list(ex.stream(math.sqrt, [4.0, -1.0]))
+
+
+def test_bad_workers_are_refused_by_name():
+    with pytest.raises(ValueError, match="--workers must be a positive integer, got 0"):
+        Executor(0)
+
+
+def test_the_fingerprint_covers_every_model_file(tmp_path, monkeypatch):
+    copy = tmp_path / "assets"
+    shutil.copytree(assets_dir(), copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr("beetle_sim.model_files.assets_dir", lambda: copy)
+    compute = executor_module.fingerprint.__wrapped__  # uncached
+    base = compute()
+    assert base == compute()  # the same files, the same print
+    fit = copy / "response_fit.json"
+    fit.write_bytes(fit.read_bytes() + b" ")
+    edited = compute()
+    assert edited["assets_sha256"] != base["assets_sha256"] and edited["version"] == base["version"]
+    (copy / "policies" / "ppo_sine_path.zip").rename(copy / "policies" / "renamed.zip")
+    assert compute()["assets_sha256"] != edited["assets_sha256"]
