@@ -1,13 +1,14 @@
 """One executor for every parallel command: Ray.
 
-``Executor(workers, address)`` runs units of work (a chunk of a sweep's beetles, one beetle of a
-characterisation) and streams what they produce back to the caller, in the order it is produced:
+``Executor(workers, address)`` runs units of work (a node's share of a sweep's beetles, one beetle
+of a characterisation) and streams what they produce back to the caller, in the order it is
+produced:
 
 - one worker and no address: the units run here, in this process, one after another (a single
   trial, ``make demo`` and ``--workers 1`` never start Ray);
 - otherwise an embedded local Ray instance with ``workers`` CPUs, started on first use and shut
   down on close, or the running cluster at ``address`` (``--address``, or ``RAY_ADDRESS``),
-  joined and left running. Each unit is one Ray task holding one CPU.
+  joined and left running. Each unit is one Ray task holding the CPUs it asks for.
 
 A unit's function may be a generator: its items reach the driver as they are yielded (a Ray
 streaming generator), so the driver, and only the driver, writes each result as it arrives and a
@@ -35,9 +36,6 @@ MAX_RETRIES = 3
 EMBEDDED_SYSTEM_CONFIG = {
     # Ray lowers its workers' priority (niceness 15) by default; here they are the work.
     "worker_niceness": 0,
-    # The instance dies with its driver (the kernel ends gcs_server and the raylet); Ray's agents
-    # then try to reach the gone GCS for this long before they exit (default 60 s).
-    "gcs_rpc_server_reconnect_timeout_s": 3,
 }
 """The embedded local instance's settings (a joined cluster keeps its own)."""
 
@@ -71,6 +69,24 @@ def check_fingerprint(expected: dict) -> None:
             f"worker {socket.gethostname()} (pid {os.getpid()}) runs {_describe(mine)}, the driver "
             f"{_describe(expected)}: install the same beetle-sim on every node"
         )
+
+
+def _get(ray, refs):
+    """``ray.get``, a unit's own error raised as itself (not wrapped in Ray's), so a bad input
+    stays the one-line error it is here."""
+    try:
+        return ray.get(refs)
+    except ray.exceptions.RayTaskError as err:
+        cause = getattr(err, "cause", None)
+        if isinstance(cause, Exception):
+            raise cause from None
+        raise
+
+
+def _cpu_nodes(ray) -> list[tuple[str, int]]:
+    """(node id, CPUs) of every live node that can take a unit."""
+    nodes = [(n["NodeID"], int(n["Resources"].get("CPU", 0))) for n in ray.nodes() if n.get("Alive")]
+    return [(node, cpus) for node, cpus in nodes if cpus >= 1]
 
 
 def _unit(expected: dict, fn: Callable, arg) -> Iterator:
@@ -129,18 +145,8 @@ class Executor:
         from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
         check = ray.remote(num_cpus=1, max_retries=0)(check_fingerprint)
-        nodes = [n["NodeID"] for n in ray.nodes() if n.get("Alive") and n.get("Resources", {}).get("CPU", 0) >= 1]
-        refs = [
-            check.options(scheduling_strategy=NodeAffinitySchedulingStrategy(node, soft=False)).remote(fingerprint())
-            for node in nodes
-        ]
-        try:
-            ray.get(refs)
-        except ray.exceptions.RayTaskError as err:
-            cause = getattr(err, "cause", None)
-            if isinstance(cause, Exception):
-                raise cause from None
-            raise
+        pinned = (NodeAffinitySchedulingStrategy(node, soft=False) for node, _ in _cpu_nodes(ray))
+        _get(ray, [check.options(scheduling_strategy=strategy).remote(fingerprint()) for strategy in pinned])
 
     def start(self) -> None:
         """Start or join Ray now (else on first use) and check every node's beetle-sim."""
@@ -152,9 +158,7 @@ class Executor:
         instance, every live node's CPUs on a cluster."""
         if self.local:
             return [1]
-        ray = self._ray()
-        cpus = [int(n["Resources"].get("CPU", 0)) for n in ray.nodes() if n.get("Alive")]
-        return [c for c in cpus if c >= 1] or [1]
+        return [cpus for _, cpus in _cpu_nodes(self._ray())] or [1]
 
     def stream(self, fn: Callable, units: Iterable, cpus: int = 1) -> Iterator[tuple[int, Any]]:
         """``(unit index, item)`` for every item every unit produces, as produced. ``fn`` is a
@@ -180,14 +184,7 @@ class Executor:
                 except StopIteration:
                     pending.remove(ready)
                     continue
-                try:
-                    item = ray.get(ref)
-                except ray.exceptions.RayTaskError as err:
-                    cause = getattr(err, "cause", None)
-                    if isinstance(cause, Exception):  # the unit's own error, as raised there
-                        raise cause from None
-                    raise
-                yield index[id(ready)], item
+                yield index[id(ready)], _get(ray, ref)
         except BaseException:  # an error, Ctrl-C or a closed stream: stop the rest now
             for g in pending:
                 ray.cancel(g, force=True)

@@ -7,23 +7,27 @@ import signal
 import sys
 
 
-def _start_time(pid: int) -> str | None:
+def _stat(pid: int) -> list[str] | None:
+    """The fields of ``/proc/PID/stat`` after the command name (state first), or None if gone."""
     try:
-        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[19]
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
     except (OSError, IndexError):
         return None
 
 
+def _start_time(pid: int) -> str | None:
+    fields = _stat(pid)
+    return fields[19] if fields else None
+
+
 def descendants(pid: int) -> list[int]:
-    """Live processes below ``pid`` (Linux: from /proc), nearest first."""
+    """Live processes below ``pid`` (Linux: from /proc; zombies are dead and left out), nearest
+    first."""
     children: dict[int, list[int]] = {}
     for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                parent = int(open(f"/proc/{entry}/stat").read().rsplit(")", 1)[1].split()[1])
-            except (OSError, IndexError, ValueError):
-                continue
-            children.setdefault(parent, []).append(int(entry))
+        fields = _stat(int(entry)) if entry.isdigit() else None
+        if fields and fields[0] != "Z":
+            children.setdefault(int(fields[1]), []).append(int(entry))
     found, todo = [], [pid]
     while todo:
         for child in children.get(todo.pop(0), []):
@@ -39,7 +43,7 @@ def guard(pids: list[int]):
     was (same start time), never a process that reused its number."""
     import subprocess
 
-    marked = [f"{pid}:{_start_time(pid)}" for pid in pids if _start_time(pid) is not None]
+    marked = [f"{pid}:{started}" for pid in pids if (started := _start_time(pid)) is not None]
     return subprocess.Popen(
         # This file as a plain script (-I -S: no site, no beetle_sim import): a small process.
         [sys.executable, "-I", "-S", __file__, *marked],

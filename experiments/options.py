@@ -20,34 +20,29 @@ MAX_MONTE_CARLO_BEETLES = 100_000
 """Monte-Carlo beetles of the fit's likelihood at most (memory grows with them)."""
 
 
-def bounded_int(low: int, high: int):
-    """An argparse type: an integer in [low, high] (argparse names the flag in its error)."""
+def _bounded(kind: type, what: str, low, high):
+    shown = f"[{low}, {high}]" if kind is int else f"[{low:g}, {high:g}]"
 
-    def parse(text: str) -> int:
+    def parse(text: str):
         try:
-            value = int(text)
+            value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}], got {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}], got {value}")
+            raise argparse.ArgumentTypeError(f"must be {what} in {shown}, got {text!r}") from None
+        if not low <= value <= high:  # also refuses NaN
+            raise argparse.ArgumentTypeError(f"must be {what} in {shown}, got {text}")
         return value
 
     return parse
+
+
+def bounded_int(low: int, high: int):
+    """An argparse type: an integer in [low, high] (argparse names the flag in its error)."""
+    return _bounded(int, "an integer", low, high)
 
 
 def bounded_float(low: float, high: float):
     """An argparse type: a finite number in [low, high] (NaN refused; argparse names the flag)."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number in [{low:g}, {high:g}], got {text!r}") from None
-        if not low <= value <= high:  # also refuses NaN
-            raise argparse.ArgumentTypeError(f"must be a number in [{low:g}, {high:g}], got {text}")
-        return value
-
-    return parse
+    return _bounded(float, "a number", low, high)
 
 
 SEED_MAX = 2**63 - 1

@@ -219,9 +219,9 @@ def _run_sweep(config: SweepConfig, out: Path, executor: Executor, progress) -> 
             progress(len(finished))
         if not work:
             return load_all(config, out)
-        # One chunk per node, its bodies stepped on the node's cores by threads: one process
-        # batches its beetles' physics best (measured: two single-core chunks of a 19-beetle sweep
-        # took 23.6 and 20.5 s, the whole batch on two threads 21.6 s).
+        # One chunk per node, its bodies stepped on the node's cores by threads, this batch's
+        # observe/decide work overlapping the physics (measured on 2 cores: two single-core chunks
+        # of a 19 x 3 sweep 23.6 and 20.5 s, the whole batch on two threads 21.6 s).
         nodes = executor.nodes()
         cpus = min(nodes)  # a node of 8 CPUs beside nodes of 2 takes four chunks of 2
         chunks = split(work, sum(n // cpus for n in nodes))

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from beetle_sim.processes import descendants
 from beetle_sim.walker import Walker
 
 
@@ -14,26 +15,14 @@ def walker() -> Walker:
 
 
 def _descendants(pid: int) -> list[tuple[int, str]]:
-    """Live processes below ``pid`` (from /proc): (pid, command line)."""
-    children: dict[int, list[int]] = {}
-    commands: dict[int, str] = {}
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
+    """Live processes below ``pid``: (pid, command line)."""
+    found = []
+    for child in descendants(pid):
         try:
-            stat = (entry / "stat").read_text()
-            parent = int(stat.rsplit(")", 1)[1].split()[1])
-            if stat.rsplit(")", 1)[1].split()[0] == "Z":
-                continue  # a zombie is already dead, waiting to be reaped
-            commands[int(entry.name)] = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()[:120]
-        except (OSError, IndexError, ValueError):
-            continue
-        children.setdefault(parent, []).append(int(entry.name))
-    found, todo = [], [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.append((child, commands.get(child, "")))
-            todo.append(child)
+            command = Path(f"/proc/{child}/cmdline").read_bytes().replace(b"\0", b" ").decode()[:120]
+        except OSError:
+            continue  # ended meanwhile
+        found.append((child, command))
     # multiprocessing's resource tracker lives exactly as long as this process (it exits on the
     # end of its pipe from us), so it does not outlive the suite.
     return [(p, c) for p, c in found if "resource_tracker" not in c]

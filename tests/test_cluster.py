@@ -47,16 +47,17 @@ def one_process(tmp_path_factory):
     return (out / "table_s2.csv").read_text()
 
 
-def _workers(cluster) -> list:
-    return [n for n in cluster.worker_nodes]
+def _records(out) -> int:
+    """Record lines written so far, every beetle's file together."""
+    folder = out / "records"
+    return sum(len(p.read_text().splitlines()) for p in folder.iterdir()) if folder.is_dir() else 0
 
 
 def test_a_cluster_sweep_equals_the_one_process_sweep(cluster, one_process, tmp_path):
     out = tmp_path / "sweep"
     main(["sweep", *SMALL, "--address", cluster.address, "--out", str(out)])
     assert (out / "table_s2.csv").read_text() == one_process
-    lines = sum(len(p.read_text().splitlines()) for p in (out / "records").iterdir())
-    assert lines == 6 * 3  # every trial written once, by the driver
+    assert _records(out) == 6 * 3  # every trial written once, by the driver
 
 
 def test_a_node_removed_mid_sweep_loses_no_trial(cluster, one_process, tmp_path):
@@ -66,7 +67,7 @@ def test_a_node_removed_mid_sweep_loses_no_trial(cluster, one_process, tmp_path)
     def progress(n: int) -> None:
         seen.append(n)
         if len(seen) == 3 and not removed:  # the second record is in: kill a node that holds work
-            node = _workers(cluster)[0]
+            node = next(iter(cluster.worker_nodes))
             cluster.remove_node(node, allow_graceful=False)
             removed.append(node)
 
@@ -76,8 +77,7 @@ def test_a_node_removed_mid_sweep_loses_no_trial(cluster, one_process, tmp_path)
     cluster.wait_for_nodes()
     main(["sweep", *SMALL, "--address", cluster.address, "--out", str(out)])  # a rerun finds all done
     assert (out / "table_s2.csv").read_text() == one_process
-    lines = sum(len(p.read_text().splitlines()) for p in (out / "records").iterdir())
-    assert lines == 6 * 3
+    assert _records(out) == 6 * 3
 
 
 def test_a_driver_killed_mid_sweep_resumes_to_the_same_table(cluster, one_process, tmp_path):
@@ -86,19 +86,16 @@ def test_a_driver_killed_mid_sweep_resumes_to_the_same_table(cluster, one_proces
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
-        records = out / "records"
-        if records.is_dir() and sum(len(p.read_text().splitlines()) for p in records.iterdir()) >= 2:
+        if _records(out) >= 2:
             break
         time.sleep(0.05)
     assert proc.poll() is None, "the sweep ended before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    written = sum(len(p.read_text().splitlines()) for p in (out / "records").iterdir())
-    assert written < 6 * 3
+    assert _records(out) < 6 * 3
     subprocess.run(args, check=True, capture_output=True)
     assert (out / "table_s2.csv").read_text() == one_process
-    lines = sum(len(p.read_text().splitlines()) for p in (out / "records").iterdir())
-    assert lines == 6 * 3
+    assert _records(out) == 6 * 3
 
 
 @pytest.mark.parametrize("field", ["version", "assets_sha256"])
