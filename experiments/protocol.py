@@ -18,6 +18,7 @@ import numpy as np
 
 from beetle_sim.envs.task import LOOKAHEAD_MM, REST_S, T_UPDATES, TRIALS_PER_BEETLE, UNILATERAL_LIMIT
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
+from beetle_sim.walker import window_speed
 
 KPS = (0.25, 0.50, 0.75)
 PAIRS = tuple((kp, t) for t in T_UPDATES for kp in KPS)
@@ -29,6 +30,11 @@ SAMPLE_S = 0.5
 TURN_WINDOW_S = 0.6
 """Induced turning angle: heading change over this window after an antenna stimulus (the
 characterisation's window, beetle_sim.characterization)."""
+ELYTRA_WINDOW_S = 0.5
+"""Elytra speed gain: mean speed over this window after an elytra onset minus the same window
+before it: Fig. 1F's "stimulation" against "stimulation-free" periods, read as the 0.5 s after
+onset (the 200 ms train and the run it starts) against the 0.5 s before (the characterisation's
+``speed_window_s``)."""
 
 
 @dataclass(frozen=True)
@@ -142,6 +148,13 @@ def trial_metrics(info: dict, path) -> dict:
         i1 = int(np.searchsorted(t, s["time_s"] + TURN_WINDOW_S))
         if i1 < len(t):
             angles.append(math.degrees(heading[i1] - heading[max(i0 - 1, 0)]))
+    gains = []
+    fine = window_speed(t, xy[:, 0], xy[:, 1]) if len(t) > 2 else np.zeros(len(t))
+    span = round(ELYTRA_WINDOW_S / dt)
+    for s in stimuli:
+        i0 = int(np.searchsorted(t, s["time_s"]))
+        if s["kind"] == "elytra" and i0 >= span and i0 + span <= len(t):
+            gains.append(float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()))
     run = longest_unilateral_run(stimuli)
     lost = float(info["lost_frame_fraction"])
     exclusion = "unilateral" if run >= UNILATERAL_LIMIT else ("marker_loss" if lost > MARKER_LOSS_LIMIT else "")
@@ -160,6 +173,7 @@ def trial_metrics(info: dict, path) -> dict:
         "turning_angles_deg": np.round(angles, 3).tolist(),
         "turn_sides": [s["side"] for s in stimuli if s["kind"] == "antenna"][: len(angles)],
         "elytra_stimuli": sum(s["kind"] == "elytra" for s in stimuli),
+        "elytra_gains_mm_s": np.round(gains, 3).tolist(),
         "longest_unilateral_run": run,
         "lost_frame_fraction": lost,
         "trajectory_xy": thin[:, 1:3].round(1).tolist(),

@@ -7,7 +7,7 @@ import math
 from dataclasses import fields, replace
 from pathlib import Path
 
-from beetle_sim.experiments import analysis, figures
+from beetle_sim.experiments import analysis, figures, responses
 from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, load_paper_table_s2
 from beetle_sim.experiments.comparison import MEASURES
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
@@ -111,7 +111,16 @@ def assumptions_md(overrides: dict | None = None) -> str:
 
 
 def report_md(
-    config: dict, rows, stats, freq, checks, exclusions, figures: list[Path], sweep_info: dict, outcomes=None
+    config: dict,
+    rows,
+    stats,
+    freq,
+    checks,
+    exclusions,
+    figures: list[Path],
+    sweep_info: dict,
+    outcomes=None,
+    measured: dict | None = None,
 ) -> str:
     from beetle_sim import __version__
 
@@ -184,6 +193,13 @@ def report_md(
             f"{_cell(r['distance_to_path_mm'])} ± {_cell(r['distance_to_path_sd_mm'])} | "
             f"{_cell(r['linear_speed_mm_s'])} ± {_cell(r['linear_speed_sd_mm_s'])} | {r['analysed']} |"
         )
+    if measured is not None:
+        lines += [
+            "",
+            "## The responses inside the navigations (Table S1, Fig. 1F, Fig. S5)",
+            "",
+            responses.summary_md(measured),
+        ]
     lines += ["", "## Statistics (scipy.stats)", "", "| Test | Statistic | p |", "|---|---|---|"]
     for name, t in stats["anova"].items():
         lines.append(f"| one-way ANOVA across Kp: {name} | F = {t['F']:.2f} (df {t['df']}) | {t['p']:.3g} |")
@@ -403,12 +419,13 @@ def write_sweep_outputs(records: list[dict], config: SweepConfig, out: Path, swe
     checks = analysis.findings(records, rows, freq)
     exclusions = analysis.exclusion_counts(records)
     outcomes = analysis.outcome_counts(records)
+    measured = responses.summary(records)
     analysis.write_table_s2(rows, out / "table_s2.csv")
     (out / "comparison.md").write_text(comparison_md(rows))
     figs = figures.all_figures(records, rows, stats, out)
     sweep_info = {**sweep_info, "discussion": discussion(rows, checks, records, exclusions, outcomes)}
     (out / "report.md").write_text(
-        report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes)
+        report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes, measured)
     )
     overall = 100.0 * exclusions["successes"] / max(exclusions["analysed"], 1)
     return {
@@ -418,6 +435,7 @@ def write_sweep_outputs(records: list[dict], config: SweepConfig, out: Path, swe
         "findings": checks,
         "exclusions": exclusions,
         "outcomes": outcomes,
+        "responses": measured,
         "overall_success_pct": overall,
         "figures": [str(f) for f in figs],
     }

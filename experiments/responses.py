@@ -1,0 +1,190 @@
+"""The beetle's responses measured inside the navigations, as the paper measured them.
+
+Table S1 and Fig. 1E came from the Kp 0.5 navigations (2.5: N = 16 beetles, n = 859 stimuli),
+Fig. S5 from the session's trials in order, Table S2's control effort from the stimuli each
+successful trial received. Each function here reads a sweep's records only, so every sweep (and
+the calibration) measures the simulated beetle the same way:
+
+- ``navigation_table_s1``: turning angle (heading change over the turn window of the filtered
+  trajectory, ``protocol.TURN_WINDOW_S``) per antenna and frequency bin, ±2.7 SD trimmed, over
+  the analysed navigations of one Kp; ``table_s1_match`` scores it against the paper's band;
+- ``elytra_gain``: Fig. 1F's speed gain per elytra stimulus (``protocol.ELYTRA_WINDOW_S``);
+- ``session_attenuation``: Fig. S5A (failures, trials 1-4 against 9-12) and S5B (turning angle
+  per bin, the same groups; pooled Welch t-test);
+- ``stimuli_per_decision``: control effort over the decisions a successful trial took, per
+  t_update, all stimuli and antenna stimuli apart.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+from beetle_sim.characterization import FREQUENCY_BINS_HZ, frequency_bin, table_s1_rows, trimmed_stats
+from beetle_sim.experiments.protocol import T_UPDATES
+from beetle_sim.reference import load_table_s1
+
+OUTLIER_SD = 2.7
+"""Table S1's outlier rule (2.5)."""
+MEAN_TOLERANCE_DEG, SD_TOLERANCE = 2.5, 0.35
+"""A bin matches Table S1 when its mean is within ±2.5° and its SD within ±35 % (issue 3)."""
+TABLE_S1_KP = 0.5
+"""Table S1 came from the Kp 0.5 navigations (2.5)."""
+EARLY, LATE = range(0, 4), range(8, 12)
+"""Fig. S5's groups: trials 1-4 and 9-12 of a beetle's twelve."""
+PAPER_ELYTRA_GAIN_MM_S = 40.0
+"""Fig. 1F: forward speed rises by ~40 mm/s on average (3.1)."""
+PAPER_S5A_RISE_POINTS = 23.0
+"""Fig. S5A: failures ~23 points more likely in trials 9-12 than 1-4."""
+PAPER_STIMULI_PER_DECISION = {1.0: (0.71, 0.74), 1.5: (0.76, 0.80), 2.0: (0.81, 0.83)}
+"""Table S2: control effort / (navigation time / t_update), successful trials (literature.md)."""
+
+
+def _antenna_samples(records: list[dict]) -> tuple[list[str], list[float], list[float]]:
+    sides, freqs, angles = [], [], []
+    for r in records:
+        n = len(r["turning_angles_deg"])
+        sides += r["turn_sides"][:n]
+        freqs += r["frequencies_hz"][:n]
+        angles += r["turning_angles_deg"]
+    return sides, freqs, angles
+
+
+def navigation_table_s1(records: list[dict], kp: float = TABLE_S1_KP, analysed_only: bool = True) -> list[dict]:
+    """Table S1's rows from the navigations of ``kp`` (analysed ones unless told otherwise)."""
+    chosen = [r for r in records if r["kp"] == kp and (not analysed_only or not r["excluded"])]
+    return table_s1_rows(*_antenna_samples(chosen), OUTLIER_SD)
+
+
+def table_s1_match(rows: list[dict]) -> dict:
+    """Bins within the paper's band, and whether the means grow with frequency on both sides."""
+    paper = {(r["side"], r["freq_low_hz"]): r for r in load_table_s1()}
+    hits = 0
+    for r in rows:
+        p = paper[(r["side"], r["freq_low_hz"])]
+        mean_ok = abs(r["mean_deg"] - p["mean_deg"]) <= MEAN_TOLERANCE_DEG
+        sd_ok = abs(r["sd_deg"] / p["sd_deg"] - 1.0) <= SD_TOLERANCE
+        r["paper_mean_deg"], r["paper_sd_deg"], r["match"] = p["mean_deg"], p["sd_deg"], bool(mean_ok and sd_ok)
+        hits += r["match"]
+    graded = all(
+        np.all(np.diff([abs(r["mean_deg"]) for r in rows if r["side"] == side]) > 0) for side in ("left", "right")
+    )
+    return {"bins_matched": hits, "bins": len(rows), "graded": bool(graded)}
+
+
+def elytra_gain(records: list[dict], kp: float | None = TABLE_S1_KP) -> dict:
+    """Mean and SD of the per-stimulus elytra speed gain (mm/s) in the analysed navigations."""
+    gains = [g for r in records if not r["excluded"] and kp in (None, r["kp"]) for g in r.get("elytra_gains_mm_s", [])]
+    mean, sd = (float(np.mean(gains)), float(np.std(gains, ddof=1))) if len(gains) > 1 else (math.nan, math.nan)
+    return {"mean_mm_s": mean, "sd_mm_s": sd, "n": len(gains), "beetles": len({r["beetle"] for r in records})}
+
+
+def session_attenuation(records: list[dict]) -> dict:
+    """Fig. S5A and S5B from the sweep: trials 1-4 against 9-12 of each beetle's session."""
+    early = [r for r in records if r["trial"] in EARLY and not r["excluded"]]
+    late = [r for r in records if r["trial"] in LATE and not r["excluded"]]
+
+    def failure_pct(group):
+        return 100.0 * sum(not r["success"] for r in group) / len(group) if group else math.nan
+
+    per_bin = []
+    pooled = ([], [])
+    for k, (low, high) in enumerate(FREQUENCY_BINS_HZ):
+        groups = []
+        for g, group in enumerate((early, late)):
+            _, freqs, angles = _antenna_samples(group)
+            a = np.abs([x for f, x in zip(freqs, angles, strict=True) if frequency_bin(f) == k])
+            mean, _, n = trimmed_stats(a, OUTLIER_SD)
+            groups.append((mean, n))
+            pooled[g].extend(a)
+        per_bin.append({"freq_low_hz": low, "freq_high_hz": high, "early_deg": groups[0][0], "late_deg": groups[1][0]})
+    smaller = sum(b["late_deg"] < b["early_deg"] for b in per_bin)
+    if min(len(pooled[0]), len(pooled[1])) > 1:
+        welch = stats.ttest_ind(pooled[1], pooled[0], equal_var=False, alternative="less")
+        p = float(welch.pvalue)
+    else:
+        p = math.nan
+    fe, fl = failure_pct(early), failure_pct(late)
+    return {
+        "failure_early_pct": fe,
+        "failure_late_pct": fl,
+        "failure_rise_points": fl - fe,
+        "analysed": (len(early), len(late)),
+        "turning_by_bin": per_bin,
+        "bins_smaller_late": smaller,
+        "pooled_welch_p": p,
+    }
+
+
+def stimuli_per_decision(records: list[dict]) -> dict[float, dict]:
+    """Per t_update, over the analysed successful trials: stimuli per decision, all and antenna."""
+    out = {}
+    for t_update in T_UPDATES:
+        wins = [r for r in records if r["t_update"] == t_update and r["success"] and not r["excluded"]]
+        decisions = [max(math.ceil(r["navigation_time_s"] / t_update - 1e-9), 1) for r in wins]
+        all_ = [r["control_effort"] / d for r, d in zip(wins, decisions, strict=True)]
+        antenna = [len(r["frequencies_hz"]) / d for r, d in zip(wins, decisions, strict=True)]
+        out[t_update] = {
+            "all": float(np.mean(all_)) if wins else math.nan,
+            "antenna": float(np.mean(antenna)) if wins else math.nan,
+            "n": len(wins),
+        }
+    return out
+
+
+def summary(records: list[dict]) -> dict:
+    """Everything above, JSON-ready, for a sweep's ``summary.json`` and report."""
+    rows = navigation_table_s1(records)
+    return {
+        "table_s1_kp_0.5": rows,
+        "table_s1_match": table_s1_match(rows),
+        "elytra_gain_kp_0.5": elytra_gain(records),
+        "session_attenuation": session_attenuation(records),
+        "stimuli_per_decision": {str(k): v for k, v in stimuli_per_decision(records).items()},
+        "timeouts": sum(r["outcome"] == "timeout" for r in records),
+        "failures": sum(not r["success"] for r in records),
+    }
+
+
+def summary_md(s: dict) -> str:
+    """The summary as the report's section."""
+    m = s["table_s1_match"]
+    lines = [
+        "Table S1 measured as the paper measured it: turning angles of the analysed Kp 0.5 navigations, per",
+        f"antenna and bin, ±{OUTLIER_SD} SD trimmed (`experiments/responses.py`). A bin matches when its mean is",
+        f"within ±{MEAN_TOLERANCE_DEG}° and its SD within ±{100 * SD_TOLERANCE:.0f} % of the paper's: "
+        f"**{m['bins_matched']}/{m['bins']}** bins; means {'grow' if m['graded'] else 'do not grow'} with "
+        "frequency on both sides.",
+        "",
+        "| antenna | bin (Hz) | simulated mean ± SD (°) | n | paper mean ± SD (°) | match |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in s["table_s1_kp_0.5"]:
+        lines.append(
+            f"| {r['side']} | {r['freq_low_hz']}-{r['freq_high_hz']} | {r['mean_deg']:.1f} ± {r['sd_deg']:.1f} | "
+            f"{r['n']} | {r['paper_mean_deg']:.1f} ± {r['paper_sd_deg']:.1f} | {'yes' if r['match'] else '**no**'} |"
+        )
+    e, a = s["elytra_gain_kp_0.5"], s["session_attenuation"]
+    lines += [
+        "",
+        "| measure | simulated | paper |",
+        "|---|---|---|",
+        f"| elytra speed gain, Kp 0.5 navigations (0.5 s after onset minus 0.5 s before) | "
+        f"{e['mean_mm_s']:.1f} ± {e['sd_mm_s']:.1f} mm/s (n {e['n']}) | ~{PAPER_ELYTRA_GAIN_MM_S:.0f} mm/s (Fig. 1F) |",
+        f"| failures, trials 1-4 → 9-12 (analysed) | {a['failure_early_pct']:.0f} → {a['failure_late_pct']:.0f} % "
+        f"({a['failure_rise_points']:+.0f} points) | +~{PAPER_S5A_RISE_POINTS:.0f} points (Fig. S5A) |",
+        "| turning angle per bin, trials 1-4 → 9-12 (°) | "
+        + " / ".join(f"{b['early_deg']:.1f} → {b['late_deg']:.1f}" for b in a["turning_by_bin"])
+        + f"; smaller late in {a['bins_smaller_late']}/4, pooled Welch p {a['pooled_welch_p']:.3g} | "
+        "smaller late, p < 0.05 (Fig. S5B) |",
+    ]
+    for t_update, d in s["stimuli_per_decision"].items():
+        low, high = PAPER_STIMULI_PER_DECISION[float(t_update)]
+        lines.append(
+            f"| stimuli per decision, t_update {t_update} (antenna only) | {d['all']:.2f} ({d['antenna']:.2f}) | "
+            f"{low:.2f}-{high:.2f} (Table S2) |"
+        )
+    lines.append(f"| failures that are time-outs | {s['timeouts']} of {s['failures']} | not reported |")
+    return "\n".join(lines)

@@ -1,0 +1,98 @@
+"""The responses measured inside the navigations (experiments/responses.py) on records whose
+answers are known."""
+
+import numpy as np
+import pytest
+
+from beetle_sim.envs import Path
+from beetle_sim.experiments import responses
+from beetle_sim.experiments.protocol import trial_metrics
+from beetle_sim.reference import load_table_s1
+
+
+def _record(trial=0, kp=0.5, success=True, excluded=False, sides=(), freqs=(), angles=(), **extra):
+    return {
+        "beetle": 0,
+        "trial": trial,
+        "kp": kp,
+        "t_update": 1.0,
+        "success": success,
+        "excluded": excluded,
+        "outcome": "reached" if success else "timeout",
+        "navigation_time_s": 10.0,
+        "control_effort": 10,
+        "turn_sides": list(sides),
+        "frequencies_hz": list(freqs),
+        "turning_angles_deg": list(angles),
+        **extra,
+    }
+
+
+def _paper_like_records(shift_deg=0.0):
+    """Angles whose per-bin mean and SD are exactly the paper's (one bin shifted by ``shift_deg``)."""
+    rng = np.random.default_rng(0)
+    sides, freqs, angles = [], [], []
+    for k, row in enumerate(load_table_s1()):
+        z = rng.standard_normal(200).clip(-2.0, 2.0)
+        z = (z - z.mean()) / z.std(ddof=1)
+        values = row["mean_deg"] + row["sd_deg"] * z + (shift_deg if k == 0 else 0.0)
+        sides += [row["side"]] * 200
+        freqs += [row["freq_low_hz"]] * 200
+        angles += values.tolist()
+    return [_record(sides=sides, freqs=freqs, angles=angles)]
+
+
+def test_paper_table_s1_matches_itself_and_a_shifted_bin_does_not():
+    rows = responses.navigation_table_s1(_paper_like_records())
+    assert responses.table_s1_match(rows) == {"bins_matched": 8, "bins": 8, "graded": True}
+    shifted = responses.navigation_table_s1(_paper_like_records(shift_deg=3.0))
+    assert responses.table_s1_match(shifted)["bins_matched"] == 7
+
+
+def test_only_the_analysed_navigations_of_kp_half_count():
+    base = _paper_like_records()[0]
+    other = {**base, "kp": 0.25, "turning_angles_deg": [90.0] * len(base["turning_angles_deg"])}
+    excluded = {**other, "kp": 0.5, "excluded": True}
+    rows = responses.navigation_table_s1([base, other, excluded])
+    assert responses.table_s1_match(rows)["bins_matched"] == 8
+    assert sum(r["n"] for r in rows) == len(base["turning_angles_deg"])
+
+
+def test_session_attenuation_compares_the_first_and_last_four_trials():
+    early = [
+        _record(trial=k, success=True, sides=["left"] * 3, freqs=[12] * 3, angles=[-20.0, -21.0, -22.0])
+        for k in range(4)
+    ]
+    late = [
+        _record(trial=8 + k, success=k < 2, sides=["left"] * 3, freqs=[12] * 3, angles=[-10.0, -11.0, -12.0])
+        for k in range(4)
+    ]
+    a = responses.session_attenuation(early + late)
+    assert a["failure_early_pct"] == 0 and a["failure_late_pct"] == 50 and a["failure_rise_points"] == 50
+    assert a["turning_by_bin"][0]["early_deg"] == pytest.approx(21.0)
+    assert a["turning_by_bin"][0]["late_deg"] == pytest.approx(11.0)
+    assert a["bins_smaller_late"] == 1 and a["pooled_welch_p"] < 1e-6
+
+
+def test_stimuli_per_decision_counts_decisions_from_the_navigation_time():
+    r = _record(control_effort=8, freqs=[20] * 5, sides=["left"] * 5)  # 10 s at t_update 1.0: 10 decisions
+    d = responses.stimuli_per_decision([r])[1.0]
+    assert d == {"all": 0.8, "antenna": 0.5, "n": 1}
+
+
+def test_the_elytra_gain_is_the_speed_after_onset_minus_before():
+    t = np.arange(0.0, 4.0, 0.01)
+    speed = np.where(t < 2.0, 10.0, 30.0)  # mm/s, jumping at the elytra onset
+    x = np.concatenate([[0.0], np.cumsum(speed[1:] * 0.01)])
+    trajectory = np.stack([t, x, np.zeros_like(t), np.zeros_like(t)], axis=1)
+    info = {
+        "trajectory": trajectory,
+        "stimuli": [{"time_s": 2.0, "kind": "elytra", "side": "", "frequency_hz": 20.0}],
+        "lost_frame_fraction": 0.0,
+        "success": True,
+        "outcome": "reached",
+        "navigation_time_s": 4.0,
+    }
+    m = trial_metrics(info, Path([[-100.0, 0.0], [100.0, 0.0]]))
+    # the 100 ms speed window blurs the jump into both windows by ~1 mm/s
+    assert m["elytra_gains_mm_s"] == [pytest.approx(20.0, abs=1.5)]
