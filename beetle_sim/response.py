@@ -129,6 +129,48 @@ class ResponseParams:
     """Assumption: a gap this long without that antenna's stimulus resets the count; so does any
     other stimulus in between (the run must be consecutive, 2.5)."""
 
+    # -- Stop-and-go, immobility and failing responses (issue 12). The defaults switch them off
+    # (the ``s1`` profile: a steady walker that always answers); ``assets/profiles/prior.json``
+    # sets them to the literature's medians, each with its bracket and source there.
+    rest_activity: float = 1.0
+    """Free speed and wander of an unstimulated beetle, as a fraction of its stimulated run (1: no
+    stop-and-go). Bracket 0-0.6: Table S2's speed ~ 0.3 mm/s + 28.6 mm x stimuli/s (r = 0.71,
+    literature.md) leaves almost no progress between stimuli; T. molitor motionless 80 % of the
+    time in dry air (Pielou & Gunn 1940)."""
+    run_tau_s: float = 3.0
+    """Decay time of the run a stimulus starts ("forward runs", 3.3): the beetle's activity falls
+    from 1 towards ``rest_activity`` as exp(-t / run_tau_s). Bracket 1-10 s: cockroach runs of
+    15.6-25.6 cm at 3.9-5.6 cm/s, i.e. ~3-6 s (Erickson et al. 2015)."""
+    freeze_rate_per_s: float = 0.0
+    """Hazard of a death-feigning-like immobility bout (0: none). Bracket 0-1/60 per s:
+    tenebrionid feigning (Miyatake et al. 2004), cockroach immobility with and without
+    stimulation (Tran-Ngoc et al. 2023); no rate is published for Z. morio."""
+    freeze_median_s: float = 20.0
+    """Median freeze length; bracket 5-90 s (T. castaneum short and long feigning lines, Miyatake et al. 2004)."""
+    freeze_log_sd: float = 1.2
+    """Log-SD of the (lognormal, heavy-tailed) freeze lengths; bracket 0.5-2 (the lines differ 20-fold)."""
+    freeze_wake_probability: float = 1.0
+    """Chance that a stimulus ends a freeze (and is answered); otherwise it meets no response.
+    Bracket 0.1-0.8: stimulating a halted cyborg cockroach cut its stop time by 78 % (literature.md)."""
+    activity_log_sd: float = 0.0
+    """Beetle-to-beetle spread (log-SD) of the freeze hazard: feigning is repeatable per individual
+    and genetically correlated with locomotor activity (Miyatake et al. 2004, Krams et al. 2014).
+    Bracket 0.3-1.2."""
+    antenna_miss_probability: float = 0.0
+    """Chance an antenna stimulus gives no turn. Bracket 0-0.3: ~50 % of cockroaches responded
+    reliably (Erickson et al. 2015), 60 % repeatability (Sanchez et al. 2015); Table S1's SDs hold
+    4-14 % turns under 5° (literature.md), which bounds it (``beetle-sim profile``)."""
+    antenna_stop_probability: float = 0.0
+    """Chance an antenna stimulus makes the beetle stop (a pause of ``pause_mean_s``) instead of
+    turning. Bracket 0-0.2: "stopping" under antenna stimulation (Vo Doan et al. 2018)."""
+    elytra_miss_probability: float = 0.0
+    """Chance an elytra stimulus gives no run; bracket 0-0.3 (as the antenna's)."""
+    failure_fatigue: float = 0.0
+    """How the session's attenuation raises the failures: freeze hazard and miss/stop chances are
+    multiplied by 1 + failure_fatigue x (lost responsiveness, mean over channels), which recovers in
+    the rests. Bracket 0-10: Fig. S5A, failures +~23 points from trials 1-4 to 9-12, "recover
+    partly" (the trend only)."""
+
     def __post_init__(self) -> None:
         value = self.gain_log_sd
         if not isinstance(value, (tuple, list)) or len(value) != 2:
@@ -177,9 +219,25 @@ class ResponseParams:
             "unilateral_half_count": (1.0, 1e4),
             "unilateral_steepness": (0.1, 50.0),
             "unilateral_reset_s": (0.1, 1e5),
+            "rest_activity": (0.0, 1.0),
+            "run_tau_s": (0.05, 100.0),
+            "freeze_rate_per_s": (0.0, 1.0),
+            "freeze_median_s": (0.1, 3600.0),
+            "freeze_log_sd": (0.0, 3.0),
+            "freeze_wake_probability": (0.0, 1.0),
+            "activity_log_sd": (0.0, 3.0),
+            "antenna_miss_probability": (0.0, 1.0),
+            "antenna_stop_probability": (0.0, 1.0),
+            "elytra_miss_probability": (0.0, 1.0),
+            "failure_fatigue": (0.0, 100.0),
         }
         for name, (low, high) in scalar_bounds.items():
             check_range(f"ResponseParams.{name}", getattr(self, name), low, high)
+        if self.antenna_miss_probability + self.antenna_stop_probability > 1.0:
+            raise ValueError(
+                "ResponseParams.antenna_miss_probability + antenna_stop_probability must be at most 1, got "
+                f"{self.antenna_miss_probability} + {self.antenna_stop_probability}"
+            )
 
     def saturated_yaw_rate(self, side: Side | str, frequency_hz) -> np.ndarray:
         """Mean saturated contralateral yaw rate (deg/s, unsigned) at a frequency."""
@@ -213,9 +271,11 @@ def graded_rate(knots_hz, rates, frequency_hz) -> np.ndarray:
     return np.where(f < knots[0], below, np.where(f > knots[-1], above, inside))
 
 
-def load_response_params(path: str | Path | None = None, **overrides) -> ResponseParams:
-    """Assumptions plus the fitted values in ``path`` (default ``assets/response_fit.json``)."""
+def load_response_params(path: str | Path | None = None, profile: str | None = None, **overrides) -> ResponseParams:
+    """Assumptions plus the fitted values in ``path`` (default ``assets/response_fit.json``), the
+    ``profile``'s values on top (``beetle_sim.profiles``; default ``s1``: none), then ``overrides``."""
     from beetle_sim.model_files import assets_dir
+    from beetle_sim.profiles import DEFAULT_PROFILE, load_profile
 
     path = Path(path) if path is not None else assets_dir() / "response_fit.json"
     if not path.is_file():
@@ -228,7 +288,8 @@ def load_response_params(path: str | Path | None = None, **overrides) -> Respons
     unknown = set(overrides) - {f.name for f in fields(ResponseParams)}
     if unknown:
         raise ValueError(f"unknown ResponseParams fields {sorted(unknown)}")
-    return replace(params, **overrides)
+    chosen = load_profile(profile or DEFAULT_PROFILE).overrides
+    return replace(params, **{**chosen, **overrides})
 
 
 def lognormal_unit(rng: np.random.Generator, log_sd: float, size=None) -> np.ndarray:
@@ -257,6 +318,8 @@ class BeetleTraits:
     free_speed_mm_s: float
     wander_yaw_sd_deg_s: float
     habituation_per_stimulus: float
+    freeze_rate_per_s: float = 0.0
+    """This beetle's immobility hazard (``ResponseParams.freeze_rate_per_s`` x its activity)."""
 
 
 def draw_traits(params: ResponseParams, beetle_id: int, population_seed: int = 0) -> BeetleTraits:
@@ -276,6 +339,8 @@ def draw_traits(params: ResponseParams, beetle_id: int, population_seed: int = 0
         habituation_per_stimulus=min(
             0.5, params.habituation_per_stimulus * float(lognormal_unit(rng, params.habituation_log_sd))
         ),
+        # Drawn last, so the traits above are those of a population without it.
+        freeze_rate_per_s=params.freeze_rate_per_s * float(lognormal_unit(rng, params.activity_log_sd)),
     )
 
 
@@ -454,6 +519,7 @@ class ResponseModel:
         self.free_speed = np.full(k, p.free_speed_mm_s)
         self.wander_sd = np.full(k, p.wander_yaw_sd_deg_s)
         self.habituation = np.full(k, p.habituation_per_stimulus)
+        self.freeze_rate = np.full(k, p.freeze_rate_per_s)
         self.traits: list[BeetleTraits | None] = [None] * k
         self._streams: list[tuple[np.random.Generator, ...] | None] = [None] * k
         self.time_s = np.zeros(k)
@@ -461,6 +527,12 @@ class ResponseModel:
         self._speed_state, self._wander_state = np.zeros(k), np.zeros(k)
         self._paused = np.zeros(k, dtype=bool)
         self._next_switch_s = np.full(k, np.inf)
+        self._frozen = np.zeros(k, dtype=bool)
+        self._freeze_switch_s = np.full(k, np.inf)
+        self._steps_done = np.zeros(k, dtype=np.int64)
+        self._run_start_step = np.zeros(k, dtype=np.int64)
+        """The step at which each row's last answered stimulus (or its trial) started a run (counted
+        in steps, so that the run's decay is the same floats however the trial is chunked)."""
         self._speed_keep = math.exp(-dt / p.speed_tau_s)
         self._wander_keep = math.exp(-dt / p.wander_tau_s)
         self._horizon = 10.0 * max(p.decay_tau_s, p.elytra_decay_tau_s) + p.latency_s
@@ -481,10 +553,13 @@ class ResponseModel:
         self.free_speed[k] = traits.free_speed_mm_s
         self.wander_sd[k] = traits.wander_yaw_sd_deg_s
         self.habituation[k] = traits.habituation_per_stimulus
+        self.freeze_rate[k] = traits.freeze_rate_per_s
 
     def start_trial(self, k: int, rng: np.random.Generator) -> None:
         """Start row ``k``'s trial now (its session clock), its random streams from ``rng``."""
-        streams = rng.spawn(4)  # stimulus gains, speed, wander, pauses
+        # stimulus gains, speed, wander, pauses, freezes, failed responses (the first four as
+        # before the last two existed: spawn's children do not depend on how many are taken)
+        streams = rng.spawn(6)
         self._streams[k] = streams
         self.trial_start_clock_s[k] = self.session.clock_s[k]
         self._speed_state[k] = float(streams[1].standard_normal())
@@ -493,10 +568,29 @@ class ResponseModel:
         self._next_switch_s[k] = self._walking_bout(k)
         self.time_s[k] = 0.0
         self._ev_n[k] = 0
+        self._steps_done[k] = self._run_start_step[k] = 0  # being placed at the origin starts it off
+        self._frozen[k] = False
+        self._freeze_switch_s[k] = self._mobile_bout(k)
 
     def _walking_bout(self, k: int) -> float:
         rate = self.params.pause_rate_per_s
         return math.inf if rate <= 0 else float(self._streams[k][3].exponential(1.0 / rate))
+
+    def _pause_bout(self, k: int) -> float:
+        return float(self._streams[k][3].exponential(self.params.pause_mean_s))
+
+    def fatigue(self, rows) -> np.ndarray:
+        """The failure multiplier of ``rows``: 1 + failure_fatigue x their mean lost responsiveness."""
+        return 1.0 + self.params.failure_fatigue * (1.0 - self.session.level[rows].mean(axis=-1))
+
+    def _mobile_bout(self, k: int) -> float:
+        """Time until row ``k``'s next freeze, at its hazard now (memoryless: redrawn when it changes)."""
+        rate = self.freeze_rate[k] * float(self.fatigue(k))
+        return math.inf if rate <= 0 else float(self._streams[k][4].exponential(1.0 / rate))
+
+    def _freeze_bout(self, k: int) -> float:
+        p = self.params
+        return float(p.freeze_median_s * math.exp(p.freeze_log_sd * self._streams[k][4].standard_normal()))
 
     def deliver(self, rows, stimuli: list[Stimulus]) -> tuple[np.ndarray, np.ndarray]:
         """Register one stimulus on each of ``rows`` now; return the responses' signed saturated
@@ -520,6 +614,7 @@ class ResponseModel:
         )
         z = np.array([self._streams[k][0].standard_normal() for k in rows])
         variation = lognormal_from_normal(z, intra_sd)
+        answered = self._answered(rows, antenna)
         side = np.minimum(channels, 1)
         frequency = np.array([s.frequency_hz if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
         sign = np.array([s.turn_sign if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
@@ -529,15 +624,40 @@ class ResponseModel:
             graded_rate(p.yaw_rate_knots_hz, p.yaw_rate_deg_s[1], frequency),
         )
         yaw = np.where(
-            antenna, sign * np.maximum(rate, 0.0) * (self.antenna_gain[rows, side] * variation * multiplier), 0.0
+            antenna & answered,
+            sign * np.maximum(rate, 0.0) * (self.antenna_gain[rows, side] * variation * multiplier),
+            0.0,
         )
-        speed = np.where(antenna, 0.0, p.elytra_gain_mm_s * (self.elytra_gain[rows] * variation * multiplier))
+        speed = np.where(
+            antenna | ~answered, 0.0, p.elytra_gain_mm_s * (self.elytra_gain[rows] * variation * multiplier)
+        )
         self._store(rows, np.array([s.duration_s for s in stimuli]), yaw, speed)
-        woken = rows[self._paused[rows]]
-        for k in woken:  # a stimulus startles a resting beetle into walking
+        self._run_start_step[rows[answered]] = self._steps_done[rows[answered]]
+        woken = rows[self._paused[rows] & answered]
+        for k in woken:  # an answered stimulus startles a resting beetle into walking
             self._paused[k] = False
             self._next_switch_s[k] = self.time_s[k] + self._walking_bout(k)
+        for k in rows[~self._frozen[rows]]:  # the session's fatigue moved the freeze hazard
+            self._freeze_switch_s[k] = self.time_s[k] + self._mobile_bout(k)
         return yaw, speed
+
+    def _answered(self, rows: np.ndarray, antenna: np.ndarray) -> np.ndarray:
+        """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not); a
+        response may miss, or an antenna stimulus stop the beetle instead (then it pauses)."""
+        p = self.params
+        u = np.array([self._streams[k][5].random(2) for k in rows]).reshape(len(rows), 2)
+        fatigue = self.fatigue(rows)
+        miss = np.minimum(np.where(antenna, p.antenna_miss_probability, p.elytra_miss_probability) * fatigue, 1.0)
+        stop = np.where(antenna, np.minimum(p.antenna_stop_probability * fatigue, 1.0 - miss), 0.0)
+        frozen = self._frozen[rows]
+        waking = frozen & (u[:, 1] < p.freeze_wake_probability)
+        for k in rows[waking]:
+            self._frozen[k] = False
+        stopped = ~(frozen & ~waking) & (u[:, 0] >= miss) & (u[:, 0] < miss + stop)
+        for k in rows[stopped]:
+            self._paused[k] = True
+            self._next_switch_s[k] = self.time_s[k] + self._pause_bout(k)
+        return ~(frozen & ~waking) & (u[:, 0] >= miss + stop)
 
     def _store(self, rows, duration, yaw, speed) -> None:
         if np.any(self._ev_n[rows] >= self._slots):
@@ -573,27 +693,39 @@ class ResponseModel:
         values, _ = lfilter([1.0], [1.0, -keep], noise, axis=1, zi=(keep * state)[:, None])
         return values
 
-    def _walking_mask(self, rows: np.ndarray, times: np.ndarray, steps: np.ndarray) -> np.ndarray:
-        """False where the beetle pauses; walking and pausing bouts alternate (exponential)."""
-        walking = np.repeat(~self._paused[rows, None], times.shape[1], axis=1)
+    @staticmethod
+    def _two_state_mask(rows, times, steps, state, switch_s, bout_in, bout_out) -> np.ndarray:
+        """True where a row is in the state that ``state`` flags (e.g. paused) over ``times``:
+        the state flips at ``switch_s``, and each flip draws the next bout (``bout_in(k)`` when
+        the state starts, ``bout_out(k)`` when it ends). ``state`` and ``switch_s`` advance."""
+        inside = np.repeat(state[rows, None], times.shape[1], axis=1)
         ends = times[np.arange(len(rows)), steps - 1]
-        for j in np.flatnonzero(self._next_switch_s[rows] <= ends):
+        for j in np.flatnonzero(switch_s[rows] <= ends):
             k, t = rows[j], times[j, : steps[j]]
-            walking[j] = True
+            inside[j] = False
             start = t[0]
             while True:
-                if self._paused[k]:
-                    walking[j, : steps[j]][(t >= start) & (t < self._next_switch_s[k])] = False
-                if self._next_switch_s[k] > ends[j]:
+                if state[k]:
+                    inside[j, : steps[j]][(t >= start) & (t < switch_s[k])] = True
+                if switch_s[k] > ends[j]:
                     break
-                start = self._next_switch_s[k]
-                self._paused[k] = not self._paused[k]
-                if self._paused[k]:
-                    bout = float(self._streams[k][3].exponential(self.params.pause_mean_s))
-                else:
-                    bout = self._walking_bout(k)
-                self._next_switch_s[k] = start + bout
-        return walking
+                start = switch_s[k]
+                state[k] = not state[k]
+                switch_s[k] = start + (bout_in(k) if state[k] else bout_out(k))
+        return inside
+
+    def _walking_mask(self, rows: np.ndarray, times: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """False where the beetle pauses; walking and pausing bouts alternate (exponential)."""
+        paused = self._two_state_mask(
+            rows, times, steps, self._paused, self._next_switch_s, self._pause_bout, self._walking_bout
+        )
+        return ~paused
+
+    def _frozen_mask(self, rows: np.ndarray, times: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """True where the beetle is immobile (a freeze: lognormal bouts at a hazard)."""
+        return self._two_state_mask(
+            rows, times, steps, self._frozen, self._freeze_switch_s, self._freeze_bout, self._mobile_bout
+        )
 
     def advance(self, rows, steps) -> tuple[np.ndarray, np.ndarray]:
         """Desired yaw rate (deg/s) and forward speed (mm/s), (m, max steps), for the next
@@ -613,8 +745,13 @@ class ResponseModel:
         )
         self._speed_state[rows], self._wander_state[rows] = speed_noise[last], wander[last]
         walking = self._walking_mask(rows, times, steps)
-        speed = self.free_speed[rows, None] * np.maximum(1.0 + p.speed_fluctuation * speed_noise, 0.0) * walking
-        yaw = self.wander_sd[rows, None] * wander * walking
+        frozen = self._frozen_mask(rows, times, steps)
+        # Stop-and-go: a run started by the last answered stimulus decays to the resting activity.
+        since_run = self.dt * (self._steps_done[rows, None] - self._run_start_step[rows, None] + np.arange(1, n + 1))
+        activity = p.rest_activity + (1.0 - p.rest_activity) * np.exp(-since_run / p.run_tau_s)
+        moving = walking * activity
+        speed = self.free_speed[rows, None] * np.maximum(1.0 + p.speed_fluctuation * speed_noise, 0.0) * moving
+        yaw = self.wander_sd[rows, None] * wander * moving
         induced = np.zeros((m, n))
         # Responses still acting at the first step, oldest first; each slot one kind of response.
         ev_time, ev_dur = self._ev_time[rows], self._ev_dur[rows]
@@ -643,5 +780,6 @@ class ResponseModel:
                 speed += amp_speed[:, j] * shape[:, j]
         speed += p.turn_run_mm_per_deg * np.abs(induced)
         self.time_s[rows] = times[last]
+        self._steps_done[rows] += steps
         self.session.recover_to(self.trial_start_clock_s[rows] + self.time_s[rows], p, rows)
-        return yaw + induced, speed
+        return np.where(frozen, 0.0, yaw + induced), np.where(frozen, 0.0, speed)

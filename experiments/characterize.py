@@ -27,9 +27,18 @@ from beetle_sim.characterization import (
     CharacterizationResult,
     run_characterization,
 )
-from beetle_sim.experiments.options import add_backend, add_seed, add_workers, bounded_int, executor, output_folder
+from beetle_sim.experiments.options import (
+    add_backend,
+    add_profile,
+    add_seed,
+    add_workers,
+    bounded_int,
+    executor,
+    output_folder,
+)
 from beetle_sim.experiments.plotting import pyplot, save
 from beetle_sim.reference import load_table_s1
+from beetle_sim.response import load_response_params
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
@@ -55,6 +64,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_seed(p, "--population", help="population seed: which beetles")
     add_workers(p)
     add_backend(p)
+    add_profile(p)
     p.add_argument("--out", type=output_folder, default=Path("out/characterize"), help="output folder")
     p.set_defaults(run=run)
 
@@ -148,7 +158,7 @@ def run(args: argparse.Namespace) -> dict:
         elytra_stimuli=args.elytra_stimuli,
     )
     started = time.perf_counter()
-    beetle = make_beetle(args.backend, args.population)
+    beetle = make_beetle(args.backend, args.population, load_response_params(profile=args.profile))
     with executor(args) as ex, tqdm(total=protocol.beetles, desc="characterize", unit="beetle", disable=None) as bar:
         result = run_characterization(
             protocol, beetle, args.population, args.seed, ex, progress=lambda done, total: bar.update(1)

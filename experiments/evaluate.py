@@ -14,7 +14,15 @@ from pathlib import Path
 from beetle_sim import jsonio
 from beetle_sim.controllers.policy import file_sha256, inspect_archive, load_policy
 from beetle_sim.experiments.comparison import summarize
-from beetle_sim.experiments.options import add_backend, add_design, add_seed, add_workers, executor, output_folder
+from beetle_sim.experiments.options import (
+    add_backend,
+    add_design,
+    add_profile,
+    add_seed,
+    add_workers,
+    executor,
+    output_folder,
+)
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
 from beetle_sim.experiments.report import success_text, write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
@@ -30,6 +38,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--policy", type=Path, required=True, help="a stable-baselines3 .zip (trusted files only)")
     add_backend(p)
+    add_profile(p)
     add_design(p)
     add_workers(p)
     add_seed(p)
@@ -48,6 +57,7 @@ def run_evaluate(args: argparse.Namespace) -> dict:
         backend=args.backend,
         policy=str(args.policy),
         policy_sha256=file_sha256(args.policy),
+        profile=args.profile,
     )
     with executor(args) as ex:
         records, info = one_sweep(config, args.out, ex)

@@ -115,6 +115,19 @@ def add_backend(parser: argparse.ArgumentParser, default: str = "physics") -> No
     )
 
 
+def add_profile(parser: argparse.ArgumentParser) -> None:
+    """``--profile``: which beetle model the command builds (``beetle_sim.profiles``)."""
+    from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES
+
+    parser.add_argument(
+        "--profile",
+        choices=PROFILES,
+        default=DEFAULT_PROFILE,
+        help=f"the beetle model: s1 (Table S1 fit, steady walker), prior (issue-12 mechanisms at their "
+        f"literature medians) or calibrated; default {DEFAULT_PROFILE}",
+    )
+
+
 def add_design(parser: argparse.ArgumentParser) -> None:
     """--beetles and --trials of the replication design, defaults from ``SweepConfig``."""
     parser.add_argument("--beetles", type=int, default=SweepConfig.beetles, help="virtual beetles")

@@ -47,7 +47,9 @@ class SweepConfig:
     fixed_hz: float = 25.0
     lookahead_mm: float = LOOKAHEAD_MM
     response_overrides: dict = field(default_factory=dict)
-    """ResponseParams fields changed from the fitted model (sensitivity runs)."""
+    """ResponseParams fields changed from the profile's model (sensitivity runs)."""
+    profile: str = "s1"
+    """The beetle model (``beetle_sim.profiles``): ``s1``, ``prior`` or ``calibrated``."""
     backend: str = "physics"
     """The body: the MuJoCo hexapod, or the reduced planar kinematics (beetle_sim.reduced)."""
     policy: str = ""
@@ -77,6 +79,10 @@ class SweepConfig:
         low, high = ANTENNA_FREQUENCY_RANGE_HZ
         if not low <= self.fixed_hz <= high:  # also refuses NaN
             raise ValueError(f"--fixed-hz must be in [{low:g}, {high:g}], got {self.fixed_hz}")
+        from beetle_sim.profiles import PROFILES
+
+        if self.profile not in PROFILES:
+            raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
         if (self.controller == "policy") != bool(self.policy):
             raise ValueError("a policy file goes with the 'policy' controller, and only with it (beetle-sim evaluate)")
 
@@ -198,7 +204,7 @@ class TrialBatch:
         self._policy = None
         # The hand-written controllers act in the continuous space; a policy in its own.
         action_type = self._load_policy().action_type if config.controller == "policy" else "continuous"
-        params = load_response_params(**config.response_overrides)
+        params = load_response_params(profile=config.profile, **config.response_overrides)
         self.task = make_task(
             slots, config.backend, config.population_seed, params, record=True, threads=threads,
             action_type=action_type,

@@ -93,21 +93,32 @@ def field_docstring(source: str, name: str) -> str:
     return " ".join(rest[3 : rest.index('"""', 3)].split())
 
 
-def assumptions_md(overrides: dict | None = None) -> str:
+def assumptions_md(overrides: dict | None = None, profile: str = "s1") -> str:
     """Every response parameter that is not fitted, with the value this run used and its
-    docstring's source; a value changed from the default (``--vary``) is marked."""
+    docstring's source; a value set by the profile or changed by ``--vary`` is marked."""
     import inspect
+
+    from beetle_sim.profiles import load_profile
 
     source = inspect.getsource(ResponseParams)
     lines = ["| Parameter | Value | Source or reason |", "|---|---|---|"]
     overrides = overrides or {}
-    params = replace(ResponseParams(), **overrides)
+    chosen = load_profile(profile).overrides
+    params = replace(ResponseParams(), **{**chosen, **overrides})
     for f in fields(ResponseParams):
         if f.name in FITTED_FIELDS or f.name == "yaw_rate_knots_hz":
             continue
-        value = f"{getattr(params, f.name)!r}" + (" (varied)" if f.name in overrides else "")
+        mark = " (varied)" if f.name in overrides else (f" (profile {profile})" if f.name in chosen else "")
+        value = f"{getattr(params, f.name)!r}" + mark
         lines.append(f"| `{f.name}` | {value} | {field_docstring(source, f.name)} |")
     return "\n".join(lines)
+
+
+def profile_text(config: dict) -> str:
+    """Which profile ran and what data it saw, for a report's first lines."""
+    from beetle_sim.profiles import load_profile
+
+    return load_profile(config.get("profile", "s1")).describe()
 
 
 def report_md(
@@ -141,10 +152,11 @@ def report_md(
             if config["controller"] != "pcontroller"
             else []
         ),
-        "**What was fitted, and what is predicted.** The response model was fitted to Table S1 (turning",
-        "angle vs frequency) and the response figures (Fig. 1D rise, Fig. 1F elytra gain) only",
-        "(`beetle-sim fit`). Nothing here was tuned to Table S2: every number below is a prediction of",
-        "the model plus the assumptions listed at the end.",
+        f"**What was fitted, and what is predicted.** The beetle is the {profile_text(config)}. The response",
+        "model was fitted to Table S1 (turning angle vs frequency) and the response figures (Fig. 1D rise,",
+        "Fig. 1F elytra gain) (`beetle-sim fit`); a profile's other values are literature medians or a",
+        "calibration's (`assets/profiles/`). No Table S2 number this profile did not see was tuned: those",
+        "below are predictions of the model plus the assumptions listed at the end.",
         "",
         "## Exclusions (2.5)",
         "",
@@ -232,7 +244,7 @@ def report_md(
         "",
         "The body's and the gait's assumptions are in `assets/README.md`; the response model's:",
         "",
-        assumptions_md(config.get("response_overrides")),
+        assumptions_md(config.get("response_overrides"), config.get("profile", "s1")),
         "",
     ]
     return "\n".join(lines)

@@ -12,6 +12,7 @@ from beetle_sim.experiments import figures
 from beetle_sim.experiments.options import (
     MAX_BEETLE_ID,
     add_backend,
+    add_profile,
     add_seed,
     bounded_float,
     bounded_int,
@@ -31,6 +32,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     r.add_argument("--reverse", action="store_true", help="run from the destination to the origin")
     r.add_argument("--policy", default="", help="a trusted stable-baselines3 .zip, for --controller policy")
     add_backend(r)
+    add_profile(r)
     r.add_argument("--out", type=output_folder, default=Path("out/run"))
     r.set_defaults(run=run_trial_cmd)
 
@@ -47,6 +49,7 @@ def run_trial_cmd(args: argparse.Namespace) -> dict:
         seed=args.seed,
         backend=args.backend,
         policy=args.policy,
+        profile=args.profile,
     )
     batch = TrialBatch(config)
     seed = int(np.random.SeedSequence([args.seed, args.beetle_id, 0]).generate_state(1)[0])

@@ -10,6 +10,7 @@ from beetle_sim.experiments import report
 from beetle_sim.experiments.options import (
     add_backend,
     add_design,
+    add_profile,
     add_seed,
     add_workers,
     executor,
@@ -31,6 +32,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_seed(p, help="the trials' randomness (design order, noise, starts)")
     add_seed(p, "--population-seed", help="which beetles: their individual traits (default population 0)")
     add_backend(p)
+    add_profile(p)
     p.add_argument(
         "--vary",
         action="append",
@@ -47,7 +49,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
     variants = [(name, value) for name, values in parse_vary(args.vary) for value in values]
     for name, value in variants:
         try:
-            load_response_params(**{name: value})
+            load_response_params(profile=args.profile, **{name: value})
         except (TypeError, ValueError) as err:
             raise ValueError(f"--vary {name}={value:g}: {err}") from None
     config = SweepConfig(
@@ -58,6 +60,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         population_seed=args.population_seed,
         fixed_hz=args.fixed_hz,
         backend=args.backend,
+        profile=args.profile,
     )
     with executor(args) as ex:
         return _run(args, config, variants, ex)

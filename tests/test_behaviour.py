@@ -1,0 +1,115 @@
+"""Stop-and-go runs, immobility bouts and failing responses (issue 12), and the profiles."""
+
+import json
+from dataclasses import fields, replace
+
+import numpy as np
+import pytest
+
+from beetle_sim import AntennaStimulus, ElytraStimulus
+from beetle_sim.model_files import assets_dir
+from beetle_sim.profiles import PROFILES, load_profile
+from beetle_sim.response import ResponseModel, ResponseParams, SessionState, draw_traits, load_response_params
+
+DT = 0.002
+
+
+@pytest.fixture(scope="module")
+def params():
+    quiet = {"wander_yaw_sd_deg_s": 0.0, "pause_rate_per_s": 0.0, "speed_fluctuation": 0.0}
+    return load_response_params(**quiet)
+
+
+def _model(params, seed=0, rows=1):
+    model = ResponseModel(params, SessionState(rows), DT)
+    for k in range(rows):
+        model.set_traits(k, draw_traits(params, k))
+        model.start_trial(k, np.random.default_rng([seed, k]))
+    return model
+
+
+def test_a_stimulus_starts_a_run_that_decays_to_the_resting_activity(params):
+    p = replace(params, rest_activity=0.2, run_tau_s=2.0)
+    model = _model(p)
+    free = model.free_speed[0]
+    _, speed = model.advance([0], [5000])  # 10 s after being placed: resting
+    assert speed[0, -1] == pytest.approx(free * (0.2 + 0.8 * np.exp(-10.0 / 2.0)), rel=1e-6)
+    model.deliver([0], [ElytraStimulus()])
+    _, speed = model.advance([0], [3000])
+    assert speed[0, 2999] == pytest.approx(free * (0.2 + 0.8 * np.exp(-6.0 / 2.0)), rel=1e-3)
+    assert speed[0, :500].max() > 0.9 * free  # the run, and the elytra thrust on top
+
+
+def test_misses_and_stops_happen_at_their_rates(params):
+    p = replace(params, antenna_miss_probability=0.2, antenna_stop_probability=0.1, habituation_per_stimulus=0.0)
+    model = _model(p, rows=400)
+    rows = np.arange(400)
+    missed = stopped = 0
+    for _ in range(5):
+        yaw, _ = model.deliver(rows, [AntennaStimulus("left", 25.0)] * 400)
+        model.advance(rows, np.full(400, 10))
+        paused = model._paused.copy()
+        missed += int(np.sum((yaw == 0.0) & ~paused))
+        stopped += int(np.sum((yaw == 0.0) & paused))
+        model.advance(rows, np.full(400, 5000))  # let every stop end
+        model._paused[:] = False
+    n = 2000
+    # Binomial 4-SD bands around 20 % and 10 %.
+    assert abs(missed / n - 0.2) < 4 * np.sqrt(0.2 * 0.8 / n)
+    assert abs(stopped / n - 0.1) < 4 * np.sqrt(0.1 * 0.9 / n)
+
+
+def test_a_frozen_beetle_stands_still_and_stimuli_only_sometimes_wake_it(params):
+    p = replace(params, freeze_rate_per_s=0.5, freeze_median_s=30.0, freeze_log_sd=0.1, freeze_wake_probability=0.0)
+    model = _model(p, rows=50)
+    rows = np.arange(50)
+    yaw, speed = model.advance(rows, np.full(50, 10_000))  # 20 s: most beetles freeze within it
+    frozen_now = model._frozen.copy()
+    assert 0.9 < frozen_now.mean() <= 1.0
+    assert np.all(speed[frozen_now, -1] == 0.0)
+    answered_yaw, _ = model.deliver(rows, [AntennaStimulus("right", 30.0)] * 50)
+    assert np.all(answered_yaw[frozen_now] == 0.0) and np.all(answered_yaw[~frozen_now] > 0.0)
+    woken = _model(replace(p, freeze_wake_probability=1.0), rows=50)
+    woken.advance(rows, np.full(50, 10_000))
+    was = woken._frozen.copy()
+    yaw, _ = woken.deliver(rows, [AntennaStimulus("right", 30.0)] * 50)
+    assert np.all(yaw[was] > 0.0) and not woken._frozen.any()
+
+
+def test_freezes_grow_more_likely_as_the_session_attenuates(params):
+    p = replace(params, freeze_rate_per_s=0.01, failure_fatigue=5.0)
+    model = _model(p)
+    assert model.fatigue(0) == pytest.approx(1.0)
+    model.session.level[0] = 0.4
+    assert model.fatigue(0) == pytest.approx(1.0 + 5.0 * 0.6)
+
+
+def test_the_new_mechanisms_keep_the_output_independent_of_chunking(params):
+    p = load_profile("prior").overrides
+    fast = {"pause_rate_per_s": 1.0, "pause_mean_s": 0.3, "freeze_rate_per_s": 0.2, "freeze_median_s": 0.5}
+    busy = replace(params, **{**p, **fast})
+    a, b = _model(busy, seed=3), _model(busy, seed=3)
+    yaw_a, speed_a = a.advance([0], [2000])
+    parts = [b.advance([0], [n]) for n in (1, 700, 999, 300)]
+    assert np.any(speed_a == 0.0)
+    assert np.array_equal(yaw_a[0], np.concatenate([q[0][0] for q in parts]))
+    assert np.array_equal(speed_a[0], np.concatenate([q[1][0] for q in parts]))
+
+
+def test_s1_is_the_fit_alone_and_the_prior_sets_only_sourced_values_in_their_brackets():
+    assert load_response_params(profile="s1") == load_response_params()
+    data = json.loads((assets_dir() / "profiles" / "prior.json").read_text())
+    names = {f.name for f in fields(ResponseParams)}
+    for name, entry in data["params"].items():
+        low, high = entry["bracket"]
+        assert name in names and low <= entry["value"] <= high and entry["source"]
+    prior = load_response_params(profile="prior")
+    assert all(getattr(prior, k) == v["value"] for k, v in data["params"].items())
+    assert set(PROFILES) == {"s1", "prior", "calibrated"}
+
+
+def test_a_bad_profile_is_refused_by_name(tmp_path):
+    with pytest.raises(ValueError, match="--profile must be one of s1, prior, calibrated, got 'best'"):
+        load_profile("best")
+    with pytest.raises(ValueError, match="antenna_miss_probability \\+ antenna_stop_probability must be at most 1"):
+        ResponseParams(antenna_miss_probability=0.7, antenna_stop_probability=0.5)
