@@ -55,6 +55,7 @@ class BatchedEnv(VecEnv):
         reward_weights: RewardWeights | None = None,
         mocap: MocapParams | None = None,
         response_overrides: dict | None = None,
+        profile: str = "s1",
         seed: int = 0,
         record: bool = False,
     ):
@@ -62,7 +63,7 @@ class BatchedEnv(VecEnv):
         self.schedules = [
             ProtocolSchedule(t_updates, trials_per_beetle, rest_s, population_size) for _ in range(num_envs)
         ]
-        params = load_response_params(**(response_overrides or {}))
+        params = load_response_params(profile=profile, **(response_overrides or {}))
         self.task = make_task(
             num_envs,
             self.backend,

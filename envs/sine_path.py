@@ -32,6 +32,7 @@ from beetle_sim.envs.task import (
     decode_action,
     stimulus_of,
 )
+from beetle_sim.response import load_response_params
 
 __all__ = [
     "CONTINUOUS_DEADZONE",
@@ -78,6 +79,7 @@ class SinePathEnv(gym.Env):
         render_size: tuple[int, int] = (480, 640),
         backend: str = "physics",
         beetle: Beetle | None = None,
+        profile: str = "s1",
     ):
         check_backend(backend)
         if backend == "reduced" and render_mode is not None:
@@ -100,7 +102,10 @@ class SinePathEnv(gym.Env):
             reward_weights=reward_weights if reward_weights is not None else RewardWeights(),
             mocap=mocap or MocapParams(),
         )
-        self.beetle = beetle or Beetle(population_seed=population_seed, backend=backend)
+        if beetle is None:
+            params = load_response_params(profile=profile)
+            beetle = Beetle(population_seed=population_seed, backend=backend, params=params)
+        self.beetle = beetle
         self.task = SinePathTask(self.spec_task, 1, beetles=self.beetle.batch)
         self.reverse = bool(reverse)
         self.task.reverse[0] = self.reverse

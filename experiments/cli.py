@@ -14,6 +14,7 @@ from beetle_sim import jsonio
 from beetle_sim.experiments import (
     assets_cmd,
     bench,
+    calibrate_behaviour,
     calibrate_cmd,
     characterize,
     compare_cmd,
@@ -39,6 +40,7 @@ COMMANDS = (
     characterize,
     fit_cmd,
     profile_cmd,
+    calibrate_behaviour,
     calibrate_cmd,
     render_cmd,
     bench,

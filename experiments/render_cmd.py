@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from beetle_sim.envs.task import MAX_TIME_RANGE_S, T_UPDATE_RANGE_S
-from beetle_sim.experiments.options import MAX_BEETLE_ID, add_seed, bounded_float, bounded_int, output_file
+from beetle_sim.experiments.options import MAX_BEETLE_ID, add_profile, add_seed, bounded_float, bounded_int, output_file
 
 CONTROLLERS = ("pcontroller", "none", "random")
 
@@ -19,6 +19,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default="none", help=f"one of {', '.join(CONTROLLERS)} (pcontroller: Kp 0.5)")
     p.add_argument("--beetle-id", type=bounded_int(0, MAX_BEETLE_ID), default=0)
     add_seed(p)
+    add_profile(p)
     p.add_argument("--t-update", type=bounded_float(*T_UPDATE_RANGE_S), default=1.0, help="seconds between decisions")
     p.add_argument("--max-time", type=bounded_float(*MAX_TIME_RANGE_S), default=300.0, help="trial time limit, s")
     p.add_argument("--fps", type=bounded_int(1, 120), default=20)
@@ -53,7 +54,11 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {args.controller!r}")
     action_type = "continuous" if args.controller == "pcontroller" else "discrete"
     env = SinePathEnv(
-        t_update=args.t_update, max_time_s=args.max_time, render_mode="rgb_array", action_type=action_type
+        t_update=args.t_update,
+        max_time_s=args.max_time,
+        render_mode="rgb_array",
+        action_type=action_type,
+        profile=args.profile,
     )
     policy = make_policy(args.controller, env, args.seed)
     result = record_mp4(env, policy, args.out, fps=args.fps, seed=args.seed, options={"beetle_id": args.beetle_id})

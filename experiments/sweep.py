@@ -133,15 +133,15 @@ def prepare(config: SweepConfig, out: Path) -> None:
 
 
 @contextlib.contextmanager
-def _exclusive(out: Path):
-    """Hold a lock on the folder itself (``flock`` on its descriptor) for the sweep: a second sweep
+def exclusive(out: Path, what: str = "sweep"):
+    """Hold a lock on the folder itself (``flock`` on its descriptor) for the job: a second one
     into the same folder is refused, and no lock file is left behind."""
     fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise ValueError(f"another sweep is running into {out} (it holds a lock on the folder)") from None
+            raise ValueError(f"another {what} is running into {out} (it holds a lock on the folder)") from None
         yield
     finally:
         os.close(fd)  # releases the lock
@@ -195,7 +195,7 @@ def split(work: list, parts: int) -> list[list]:
 
 
 def _run_sweep(config: SweepConfig, out: Path, executor: Executor, progress) -> list[dict]:
-    with _exclusive(out):
+    with exclusive(out):
         check_folder(config, out)
         work, finished, repairs = [], set(), []
         specs = design(config)

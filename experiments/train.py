@@ -30,7 +30,7 @@ from typing import get_type_hints
 from beetle_sim import jsonio
 from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
 from beetle_sim.envs.sine_path import OBSERVATION
-from beetle_sim.experiments.options import add_backend, add_seed, output_folder
+from beetle_sim.experiments.options import add_backend, add_profile, add_seed, output_folder
 
 
 @dataclass(frozen=True)
@@ -131,6 +131,8 @@ class TrainConfig:
     backend: str = "reduced"
     population_seed: int = 1
     eval_population_seed: int = 2
+    profile: str = "s1"
+    """The beetle model trained and evaluated on (``beetle_sim.profiles``)."""
     checkpoint_every: int = 25_000
     eval_every: int = 25_000
     eval_episodes: int = 24
@@ -148,6 +150,10 @@ class TrainConfig:
             )
         if self.backend not in BACKENDS:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        from beetle_sim.profiles import PROFILES
+
+        if self.profile not in PROFILES:
+            raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
         if self.vec not in ("subproc", "batched"):
             raise ValueError(f"--vec must be 'subproc' or 'batched', got {self.vec!r}")
         if self.vec == "batched" and self.backend != "reduced":
@@ -233,7 +239,7 @@ def algorithm_kwargs(hyper) -> dict:
 
 def make_env_fn(config: TrainConfig, population_seed: int):
     """A picklable env factory (stable-baselines3 builds each vector env's copy from it)."""
-    return _EnvFactory(config.actions, config.backend, population_seed)
+    return _EnvFactory(config.actions, config.backend, population_seed, config.profile)
 
 
 @dataclass(frozen=True)
@@ -241,11 +247,17 @@ class _EnvFactory:
     action_type: str
     backend: str
     population_seed: int
+    profile: str = "s1"
 
     def __call__(self):
         from beetle_sim.envs.session import ProtocolEnv
 
-        return ProtocolEnv(action_type=self.action_type, backend=self.backend, population_seed=self.population_seed)
+        return ProtocolEnv(
+            action_type=self.action_type,
+            backend=self.backend,
+            population_seed=self.population_seed,
+            profile=self.profile,
+        )
 
 
 def latest_checkpoint(out: Path, algo: str) -> tuple[Path, int] | None:
@@ -344,7 +356,11 @@ def train(config: TrainConfig, out: Path, progress_bar: bool = False, command: s
 
         (out / "monitor").mkdir(parents=True, exist_ok=True)
         batched = BatchedReducedEnv(
-            config.envs, config.actions, population_seed=config.population_seed, seed=config.seed + done_before
+            config.envs,
+            config.actions,
+            population_seed=config.population_seed,
+            seed=config.seed + done_before,
+            profile=config.profile,
         )
         # VecMonitor always starts a new file: one per (re)start, so a resume keeps the old log.
         log = out / "monitor" / f"batched_from_{done_before}"
@@ -449,6 +465,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     )
     add_seed(p, default=d.seed)
     add_backend(p, d.backend)
+    add_profile(p)
     add_seed(p, "--population", default=d.population_seed, help="population seed of training beetles")
     p.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every, help="env steps")
     p.add_argument("--eval-every", type=int, default=d.eval_every, help="env steps")
@@ -471,6 +488,7 @@ def run(args: argparse.Namespace) -> dict:
         seed=args.seed,
         backend=args.backend,
         population_seed=args.population,
+        profile=args.profile,
         checkpoint_every=args.checkpoint_every,
         eval_every=args.eval_every,
         eval_episodes=args.eval_episodes,

@@ -113,3 +113,20 @@ def test_a_bad_profile_is_refused_by_name(tmp_path):
         load_profile("best")
     with pytest.raises(ValueError, match="antenna_miss_probability \\+ antenna_stop_probability must be at most 1"):
         ResponseParams(antenna_miss_probability=0.7, antenna_stop_probability=0.5)
+
+
+def test_every_beetle_builder_takes_the_profile():
+    from beetle_sim.envs import SinePathEnv
+    from beetle_sim.envs.batched import BatchedReducedEnv
+    from beetle_sim.envs.session import ProtocolEnv
+    from beetle_sim.experiments.protocol import SweepConfig, TrialBatch
+
+    prior = load_response_params(profile="prior")
+    assert SinePathEnv(backend="reduced", profile="prior").beetle.batch.params == prior
+    assert ProtocolEnv(backend="reduced", profile="prior").beetle.batch.params == prior
+    assert BatchedReducedEnv(2, profile="prior").task.beetles.params == prior
+    batch = TrialBatch(SweepConfig(backend="reduced", profile="prior"))
+    assert batch.task.beetles.params == prior
+    batch.close()
+    with pytest.raises(ValueError, match="--profile must be one of"):
+        SweepConfig(profile="best")

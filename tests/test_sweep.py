@@ -14,7 +14,7 @@ from beetle_sim.envs import Path
 from beetle_sim.experiments.analysis import outcome_counts
 from beetle_sim.experiments.cli import main
 from beetle_sim.experiments.protocol import PAIRS, SweepConfig, TrialBatch, design, longest_unilateral_run
-from beetle_sim.experiments.sweep import _exclusive, read_records, record_file, run_sweep
+from beetle_sim.experiments.sweep import exclusive, read_records, record_file, run_sweep
 from beetle_sim.model_files import assets_dir
 
 EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
@@ -153,11 +153,13 @@ def test_sweep_writes_every_output(tmp_path, capsys):
     ):
         assert (out / name).stat().st_size > 0, name
     report = (out / "report.md").read_text()
-    assert "Nothing here was tuned to Table S2" in report and "Assumed parameters" in report
+    assert "profile `s1` (saw: Table S1, Fig. 1D (rise), Fig. 1F (elytra gain))" in report
+    assert "Assumed parameters" in report and "## The responses inside the navigations" in report
     records = [r for f in sorted((out / "records").glob("*.jsonl")) for r in read_records(f)]
     for outcome, c in outcome_counts(records).items():
         assert f"| {outcome} | {c['analysed']} | {c['unilateral']} | {c['marker_loss']} |" in report
-    assert {"table_s2", "findings", "exclusions", "overall_success_pct"} <= set(result)
+    assert {"table_s2", "findings", "exclusions", "overall_success_pct", "responses"} <= set(result)
+    assert result["responses"]["table_s1_match"]["bins"] == 8
 
 
 def test_sensitivity_run_tabulates_each_variant_and_marks_it(tmp_path, capsys):
@@ -251,7 +253,7 @@ def test_a_batched_trial_is_the_trial_run_alone():
 def test_a_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path):
     out = tmp_path / "sweep"
     out.mkdir()
-    with _exclusive(out), pytest.raises(ValueError, match="another sweep is running"):
+    with exclusive(out), pytest.raises(ValueError, match="another sweep is running"):
         run_sweep(SweepConfig(beetles=1, trials=1, backend="reduced"), out)
 
 

@@ -1,0 +1,413 @@
+"""``beetle-sim calibrate-behaviour``: the behaviour parameters by simulation-based inference.
+
+The simulator is the replication protocol (19 beetles x 12 trials, the P-controller) on the
+reduced backend with the ``prior`` profile and one draw of the calibrated parameters on top;
+each draw runs with its own trial seed and population, so the posterior averages over beetles.
+Priors are uniform over the literature brackets of ``assets/profiles/prior.json``. The data are
+declared in ``assets/calibration_data.json`` (Table S1's moments from the Kp 0.5 navigations,
+all nine Table S2 cells, the exclusion counts, Fig. S5A's rise), each with its source.
+
+1. **Bank**: ``--draws`` parameter draws from the prior, each simulated once and its summary
+   statistics appended to ``bank.jsonl`` as it finishes (an interrupted bank resumes; a larger
+   ``--draws`` extends it).
+2. **Posteriors** (``sbi``'s neural posterior estimation, one network per posterior): the final
+   posterior on every target, and one leave-one-row-out posterior per t_update row that never
+   sees that row's Table S2 cells.
+3. **Checks**: posterior predictive simulations for every target, and the held-out rows
+   predicted by their leave-one-row-out posteriors (``loro_table_s2.csv``, Table S2's columns).
+4. ``calibrated.json``: the final posterior's median, a profile (``--install`` copies it to
+   ``assets/profiles/calibrated.json``, which ``--profile calibrated`` reads).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from beetle_sim import jsonio
+from beetle_sim.experiments import responses
+from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, exclusion_counts, table_s2
+from beetle_sim.experiments.options import add_seed, add_workers, bounded_int, executor, output_folder
+from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig, design
+from beetle_sim.experiments.sweep import exclusive
+from beetle_sim.model_files import assets_dir
+
+CALIBRATED = (
+    "rest_activity",
+    "run_tau_s",
+    "freeze_rate_per_s",
+    "freeze_median_s",
+    "freeze_wake_probability",
+    "antenna_miss_probability",
+    "antenna_stop_probability",
+    "failure_fatigue",
+    "unilateral_half_count",
+    "wander_yaw_sd_deg_s",
+)
+"""The behaviour parameters no single figure pins down (issue 12), with the two older assumptions
+the exclusions and Table S1's SDs bound (``results/sensitivity.md``, ``results/profile_wander.md``);
+the prior's other values stay."""
+MEASURES = {
+    "success": "success_rate_pct",
+    "navigation_time": "navigation_time_s",
+    "linear_speed": "linear_speed_mm_s",
+    "control_effort": "control_effort_stimuli",
+    "tracking_error": "tracking_error_mm",
+    "distance_to_path": "distance_to_path_mm",
+}
+"""Table S2's measures as calibration targets, by short name."""
+SAW = (
+    "Table S1 (the s1 fit, and its moments in the Kp 0.5 navigations)",
+    "Fig. 1D (rise)",
+    "Fig. 1F (elytra gain)",
+    "Table S2 (all nine cells)",
+    "exclusion counts (2.5)",
+    "Fig. S5A (failure rise)",
+)
+"""What the calibrated profile saw (``assets/calibration_data.json``)."""
+
+
+def load_priors() -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """The calibrated parameters and their literature brackets (uniform priors)."""
+    data = json.loads((assets_dir() / "profiles" / "prior.json").read_text())["params"]
+    low = np.array([data[n]["bracket"][0] for n in CALIBRATED], dtype=float)
+    high = np.array([data[n]["bracket"][1] for n in CALIBRATED], dtype=float)
+    return CALIBRATED, low, high
+
+
+def load_targets(path: Path | None = None) -> list[dict]:
+    """The declared calibration data: name, value, source and (Table S2 cells) t_update_s."""
+    path = path or assets_dir() / "calibration_data.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"calibration data {str(path)!r} not found")
+    try:
+        targets = json.loads(path.read_text())["targets"]
+        for t in targets:
+            t["value"] = float(t["value"])
+            str(t["name"]), str(t["source"])
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+        raise ValueError(
+            f"{str(path)!r} is not a calibration-data file (targets: name, value, source): {err!r}"
+        ) from err
+    return targets
+
+
+def statistics(records: list[dict]) -> dict[str, float]:
+    """A simulated experiment's values of every calibration target (NaN where undefined)."""
+    out = {}
+    for row in table_s2(records):
+        for short, column in MEASURES.items():
+            out[f"s2/{row['t_update_s']:g}/{row['kp']:g}/{short}"] = float(row[column])
+    for row in responses.navigation_table_s1(records):
+        bin_ = f"{row['freq_low_hz']}-{row['freq_high_hz']}"
+        out[f"s1/{row['side']}/{bin_}/mean"] = float(row["mean_deg"])
+        out[f"s1/{row['side']}/{bin_}/sd"] = float(row["sd_deg"])
+    counts = exclusion_counts(records)
+    out["exclusions/unilateral"] = float(counts["unilateral"])
+    out["exclusions/marker_loss"] = float(counts["marker_loss"])
+    out["s5a/failure_rise_points"] = float(responses.session_attenuation(records)["failure_rise_points"])
+    return out
+
+
+def draw_config(theta: dict, index: int, beetles: int = 19) -> SweepConfig:
+    """The simulated experiment of draw ``index``: its own trial seed and population."""
+    return SweepConfig(
+        beetles=beetles,
+        backend="reduced",
+        profile="prior",
+        seed=index,
+        population_seed=index + 1,
+        response_overrides={k: float(v) for k, v in theta.items()},
+    )
+
+
+def simulate(config: SweepConfig) -> list[dict]:
+    """Every trial of ``config``'s experiment, in memory (one process)."""
+    from beetle_sim.experiments.sweep import run_chunk
+
+    specs = design(config)
+    work = [([s for s in specs if s.beetle == b], None) for b in range(config.beetles)]
+    return list(run_chunk((config, work, 1)))
+
+
+def simulate_unit(job: tuple[int, dict, int]) -> dict:
+    """One executor unit: draw ``index`` simulated, its statistics returned."""
+    index, theta, beetles = job
+    records = simulate(draw_config(theta, index, beetles))
+    return {"index": index, "theta": theta, "stats": statistics(records)}
+
+
+def prior_draws(seed: int, count: int) -> list[dict]:
+    """Draws 0..count-1 from the prior; draw i depends on (seed, i) alone, so a bank extends."""
+    names, low, high = load_priors()
+    out = []
+    for i in range(count):
+        u = np.random.default_rng([seed, i, 0xCA1B]).random(len(names))
+        out.append({n: float(v) for n, v in zip(names, low + u * (high - low), strict=True)})
+    return out
+
+
+def read_bank(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    rows = []
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError as err:
+            if n == len(path.read_text().splitlines()):  # a line cut by an interrupt: rerun that draw
+                break
+            raise ValueError(f"{path}:{n} is not a bank line: {err}") from err
+    return rows
+
+
+def run_bank(out: Path, draws: int, seed: int, beetles: int, ex, progress=None) -> list[dict]:
+    """Simulate the draws not yet in ``out/bank.jsonl``, appending each as it finishes."""
+    path = out / "bank.jsonl"
+    done = read_bank(path)
+    path.write_text("".join(jsonio.dumps(r) + "\n" for r in done))  # drop a cut last line
+    have = {r["index"] for r in done}
+    todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws)) if i not in have]
+    with path.open("a") as f:
+        for _, row in ex.stream(simulate_unit, todo):
+            f.write(jsonio.dumps(row) + "\n")
+            f.flush()
+            done.append(row)
+            if progress:
+                progress()
+    return sorted(done, key=lambda r: r["index"])
+
+
+def _matrices(bank: list[dict], names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    theta = np.array([[r["theta"][n] for n in CALIBRATED] for r in bank], dtype=float)
+    x = np.array([[r["stats"].get(n, math.nan) for n in names] for r in bank], dtype=float)
+    # A cell with no successful trial has no navigation time: the bank's mean stands in for it.
+    fill = np.nanmean(np.where(np.isfinite(x), x, np.nan), axis=0)
+    fill = np.where(np.isfinite(fill), fill, 0.0)
+    return theta, np.where(np.isfinite(x), x, fill)
+
+
+def fit_posterior(bank: list[dict], targets: list[dict], seed: int, samples: int = 2000) -> tuple[np.ndarray, float]:
+    """NPE on the bank for ``targets``: posterior samples at the paper's values (samples, params)
+    and the fraction of the network's draws that fell outside the prior (its leakage)."""
+    import torch
+    from sbi.inference import NPE
+    from sbi.utils import BoxUniform
+
+    names = [t["name"] for t in targets]
+    theta, x = _matrices(bank, names)
+    _, low, high = load_priors()
+    torch.manual_seed(seed)
+    prior = BoxUniform(torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32))
+    inference = NPE(prior=prior, show_progress_bars=False)
+    inference.append_simulations(torch.tensor(theta, dtype=torch.float32), torch.tensor(x, dtype=torch.float32))
+    estimator = inference.train(training_batch_size=min(100, len(bank)), show_train_summary=False)
+    posterior = inference.build_posterior(estimator)
+    observed = torch.tensor([[t["value"] for t in targets]], dtype=torch.float32)
+    # Drawn from the network directly, then the draws outside the prior's box dropped: rejection
+    # inside sbi can stall when the paper's values lie where the simulator rarely goes. The share
+    # dropped (the leakage) is reported: a large one says the model misses the data.
+    drawn = posterior.sample((4 * samples,), x=observed, show_progress_bars=False, reject_outside_prior=False)
+    drawn = drawn.detach().numpy().astype(float)
+    inside = np.all((drawn >= low) & (drawn <= high), axis=1)
+    kept = drawn[inside][:samples] if inside.sum() >= 10 else np.clip(drawn[:samples], low, high)
+    return kept, float(1.0 - inside.mean())
+
+
+def point(samples: np.ndarray) -> dict:
+    """The posterior's point estimate: each parameter's median."""
+    return {n: float(v) for n, v in zip(CALIBRATED, np.median(samples, axis=0), strict=True)}
+
+
+def predictive(ex, samples: np.ndarray, draws: int, seed: int, beetles: int) -> list[dict]:
+    """Simulations at ``draws`` posterior samples (the first of a seeded shuffle), new seeds."""
+    pick = np.random.default_rng([seed, 0x99C]).permutation(len(samples))[:draws]
+    jobs = [
+        (10_000_000 + k, dict(zip(CALIBRATED, map(float, samples[j]), strict=True)), beetles)
+        for k, j in enumerate(pick)
+    ]
+    return [row for _, row in ex.stream(simulate_unit, jobs)]
+
+
+def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
+    from beetle_sim.experiments.plotting import pyplot, save
+
+    plt = pyplot()
+    _, low, high = load_priors()
+    n = len(CALIBRATED)
+    fig, axes = plt.subplots(n, n, figsize=(2.0 * n, 2.0 * n))
+    for i in range(n):
+        for j in range(n):
+            ax = axes[i, j]
+            if i == j:
+                ax.hist(samples[:, i], bins=30, range=(low[i], high[i]), color="C0")
+            elif i > j:
+                ax.plot(samples[:, j], samples[:, i], ".", ms=1, alpha=0.3)
+                ax.set_xlim(low[j], high[j])
+                ax.set_ylim(low[i], high[i])
+            else:
+                ax.axis("off")
+            if i == n - 1:
+                ax.set_xlabel(CALIBRATED[j], fontsize=7)
+            if j == 0 and i > 0:
+                ax.set_ylabel(CALIBRATED[i], fontsize=7)
+            ax.tick_params(labelsize=6)
+    fig.suptitle("Final posterior: marginals (diagonal) and pairs, over the prior brackets")
+    return save(fig, out / "posterior_pairs.png")
+
+
+def loro_rows(targets, bank, ex, seed, beetles, predict_draws) -> tuple[list[dict], dict]:
+    """Each t_update row predicted by the posterior that did not see it (Table S2's columns)."""
+    rows, posteriors = [], {}
+    for t_update in T_UPDATES:
+        seen = [t for t in targets if t.get("t_update_s") != t_update]
+        samples, leakage = fit_posterior(bank, seen, seed)
+        posteriors[str(t_update)] = {**point(samples), "leakage": leakage}
+        sims = predictive(ex, samples, predict_draws, seed + int(10 * t_update), beetles)
+        for kp in (0.25, 0.5, 0.75):
+            row = {"t_update_s": t_update, "kp": kp}
+            for short, column in MEASURES.items():
+                values = [s["stats"][f"s2/{t_update:g}/{kp:g}/{short}"] for s in sims]
+                row[column] = float(np.nanmean(values)) if np.isfinite(values).any() else math.nan
+            rows.append(row)
+    return rows, posteriors
+
+
+def register(sub, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser(
+        "calibrate-behaviour", parents=[common], help="calibrate the behaviour parameters by simulation-based inference"
+    )
+    p.add_argument("--draws", type=bounded_int(10, 100_000), default=600, help="prior draws in the bank")
+    p.add_argument("--beetles", type=bounded_int(1, 1000), default=19, help="beetles per simulated experiment")
+    p.add_argument(
+        "--predictive", type=bounded_int(1, 1000), default=8, help="posterior predictive simulations per posterior"
+    )
+    p.add_argument("--install", action="store_true", help="also write assets/profiles/calibrated.json")
+    add_seed(p, help="prior draws, network training and predictive simulations")
+    add_workers(p)
+    p.add_argument("--out", type=output_folder, default=Path("out/calibration"), help="output folder")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> dict:
+    from tqdm import tqdm
+
+    targets = load_targets()
+    args.out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    with exclusive(args.out, "calibration"), executor(args) as ex:
+        have = len(read_bank(args.out / "bank.jsonl"))
+        with tqdm(total=args.draws, initial=min(have, args.draws), desc="bank", unit="draw", disable=None) as bar:
+            bank = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update)
+        bank = [r for r in bank if r["index"] < args.draws]
+        bank_s = time.perf_counter() - started
+        samples, leakage = fit_posterior(bank, targets, args.seed)
+        estimate = point(samples)
+        checks = predictive(ex, samples, args.predictive, args.seed, args.beetles)
+        loro, loro_points = loro_rows(targets, bank, ex, args.seed, args.beetles, args.predictive)
+    np.save(args.out / "posterior_samples.npy", samples)
+    figure = _pairs_figure(samples, args.out)
+    with (args.out / "loro_table_s2.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=TABLE_S2_COLUMNS, extrasaction="ignore", restval="")
+        writer.writeheader()
+        writer.writerows(loro)
+    ppc = []
+    for t in targets:
+        values = np.array([c["stats"].get(t["name"], math.nan) for c in checks], dtype=float)
+        finite = values[np.isfinite(values)]
+        ppc.append(
+            {
+                "name": t["name"],
+                "paper": t["value"],
+                "mean": float(finite.mean()) if len(finite) else math.nan,
+                "low": float(np.percentile(finite, 5)) if len(finite) else math.nan,
+                "high": float(np.percentile(finite, 95)) if len(finite) else math.nan,
+            }
+        )
+    profile = {
+        "profile": "calibrated",
+        "description": "The final posterior's median of the behaviour parameters (beetle-sim calibrate-behaviour), "
+        "on top of the prior profile's other values.",
+        "saw": list(SAW),
+        "bank": {"draws": len(bank), "seed": args.seed, "beetles": args.beetles},
+        "params": {
+            **json.loads((assets_dir() / "profiles" / "prior.json").read_text())["params"],
+            **{n: {"value": v, "source": "final posterior median (calibrate-behaviour)"} for n, v in estimate.items()},
+        },
+    }
+    (args.out / "calibrated.json").write_text(json.dumps(profile, indent=1) + "\n")
+    if args.install:
+        (assets_dir() / "profiles" / "calibrated.json").write_text(json.dumps(profile, indent=1) + "\n")
+    result = {
+        "bank_draws": len(bank),
+        "bank_wall_s": bank_s,
+        "wall_s": time.perf_counter() - started,
+        "posterior_median": estimate,
+        "posterior_leakage": leakage,
+        "loro_posterior_medians": loro_points,
+        "loro_table_s2": loro,
+        "posterior_predictive": ppc,
+        "figure": str(figure),
+    }
+    (args.out / "summary.json").write_text(jsonio.dumps(result, indent=1) + "\n")
+    (args.out / "report.md").write_text(report_md(result, targets))
+    print(
+        f"bank of {len(bank)} draws ({bank_s:.0f} s); posterior median: "
+        + ", ".join(f"{k} {v:.3g}" for k, v in estimate.items())
+    )
+    print(f"wrote {args.out}/calibrated.json, loro_table_s2.csv, report.md, posterior_pairs.png")
+    return result
+
+
+def report_md(result: dict, targets: list[dict]) -> str:
+    from beetle_sim.experiments.analysis import load_paper_table_s2
+
+    paper = {(r["t_update_s"], r["kp"]): r for r in load_paper_table_s2()}
+    lines = [
+        "# Behaviour calibration (simulation-based inference)",
+        "",
+        f"Bank: {result['bank_draws']} prior draws, each the replication protocol on the reduced backend "
+        f"({result['bank_wall_s']:.0f} s); total {result['wall_s']:.0f} s. Data: `assets/calibration_data.json`.",
+        "",
+        "## Final posterior (median)",
+        "",
+        "| parameter | median | held out t_update 1.0 / 1.5 / 2.0 |",
+        "|---|---|---|",
+    ]
+    for n, v in result["posterior_median"].items():
+        loro = " / ".join(f"{p[n]:.3g}" for p in result["loro_posterior_medians"].values())
+        lines.append(f"| `{n}` | {v:.3g} | {loro} |")
+    leak = " / ".join(f"{100 * p['leakage']:.0f} %" for p in result["loro_posterior_medians"].values())
+    lines.append(f"| network draws outside the prior (leakage) | {100 * result['posterior_leakage']:.0f} % | {leak} |")
+    lines += [
+        "",
+        "![pairs](posterior_pairs.png)",
+        "",
+        "## Leave-one-row-out predictions of Table S2 (each row by the posterior that never saw it)",
+        "",
+        "| t_update | Kp | success % (paper) | navigation time s (paper) | linear speed mm/s (paper) |",
+        "|---|---|---|---|---|",
+    ]
+    for r in result["loro_table_s2"]:
+        p = paper[(r["t_update_s"], r["kp"])]
+        lines.append(
+            f"| {r['t_update_s']} | {r['kp']} | {r['success_rate_pct']:.0f} ({p['success_rate_pct']:.0f}) | "
+            f"{r['navigation_time_s']:.0f} ({p['navigation_time_s']:.0f}) | "
+            f"{r['linear_speed_mm_s']:.1f} ({p['linear_speed_mm_s']:.1f}) |"
+        )
+    lines += [
+        "",
+        "## Posterior predictive checks (every target)",
+        "",
+        "| target | paper | predictive mean | 90 % interval |",
+        "|---|---|---|---|",
+    ]
+    for c in result["posterior_predictive"]:
+        lines.append(f"| {c['name']} | {c['paper']:.3g} | {c['mean']:.3g} | {c['low']:.3g}-{c['high']:.3g} |")
+    return "\n".join(lines) + "\n"

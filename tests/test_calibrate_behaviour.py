@@ -1,0 +1,72 @@
+"""The behaviour calibration: declared data, resumable bank, held-out rows never seen."""
+
+import json
+
+import numpy as np
+import pytest
+
+from beetle_sim.experiments import calibrate_behaviour as cb
+from beetle_sim.experiments.cli import main
+
+
+def test_the_declared_data_are_the_statistics_a_simulation_gives():
+    targets = cb.load_targets()
+    assert len(targets) == 9 * 6 + 16 + 3 and all(t["source"] for t in targets)
+    stats = cb.simulate_unit((0, cb.prior_draws(0, 1)[0], 2))["stats"]
+    assert set(stats) == {t["name"] for t in targets}
+    rows = {t["t_update_s"] for t in targets if t["name"].startswith("s2/")}
+    assert rows == {1.0, 1.5, 2.0}
+
+
+def test_prior_draws_extend_and_stay_in_their_brackets():
+    names, low, high = cb.load_priors()
+    assert cb.prior_draws(3, 5) == cb.prior_draws(3, 9)[:5]
+    for d in cb.prior_draws(3, 50):
+        v = np.array([d[n] for n in names])
+        assert np.all((v >= low) & (v <= high))
+
+
+def test_a_bank_cut_mid_line_resumes_and_a_bad_line_inside_is_refused(tmp_path):
+    path = tmp_path / "bank.jsonl"
+    path.write_text('{"index": 0, "theta": {}, "stats": {}}\n{"index": 1, "th')
+    assert [r["index"] for r in cb.read_bank(path)] == [0]
+    path.write_text('{"index": 0}\nnot json\n{"index": 2}\n')
+    with pytest.raises(ValueError, match=r"bank\.jsonl:2 is not a bank line"):
+        cb.read_bank(path)
+
+
+def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeypatch):
+    seen = {}
+
+    def fake_fit(bank, targets, seed, samples=2000):
+        held = {1.0, 1.5, 2.0} - {t["t_update_s"] for t in targets if t["t_update_s"] is not None}
+        (row,) = held
+        seen[row] = {t["name"] for t in targets}
+        _, low, high = cb.load_priors()
+        return np.tile((low + high) / 2, (20, 1)), 0.0
+
+    def fake_predictive(ex, samples, draws, seed, beetles):
+        return [{"stats": dict.fromkeys((t["name"] for t in cb.load_targets()), 1.0)}]
+
+    monkeypatch.setattr(cb, "fit_posterior", fake_fit)
+    monkeypatch.setattr(cb, "predictive", fake_predictive)
+    rows, _ = cb.loro_rows(cb.load_targets(), [], None, 0, 19, 1)
+    assert len(rows) == 9
+    for t_update, names in seen.items():
+        assert not any(n.startswith(f"s2/{t_update:g}/") for n in names)
+        assert any(n.startswith("s2/") for n in names) and "exclusions/unilateral" in names
+
+
+def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, capsys):
+    out = tmp_path / "cal"
+    args = ["calibrate-behaviour", "--draws", "10", "--beetles", "1", "--predictive", "1", "--workers", "1"]
+    assert main([*args, "--out", str(out)]) == 0
+    bank = (out / "bank.jsonl").read_text().splitlines()
+    assert len(bank) == 10
+    profile = json.loads((out / "calibrated.json").read_text())
+    assert profile["profile"] == "calibrated" and "Table S2 (all nine cells)" in profile["saw"]
+    lines = (out / "loro_table_s2.csv").read_text().splitlines()
+    assert lines[0].startswith("t_update_s,kp,success_rate_pct") and len(lines) == 10
+    (out / "bank.jsonl").write_text("\n".join(bank[:6]) + "\n")  # as if interrupted after six draws
+    assert main([*args, "--out", str(out)]) == 0
+    assert (out / "bank.jsonl").read_text().splitlines() == bank
