@@ -57,6 +57,12 @@ class ResponseParams:
     """Fitted: saturated contralateral yaw rate (deg/s) at each knot, (left, right) antenna;
     piecewise linear between knots, extended linearly to 10 and 40 Hz, non-decreasing
     (graded response, Fig. 1D-E, S2)."""
+    yaw_rate_scale: float = 1.0
+    """Multiplies the fitted yaw rates on both sides (1: the characterisation fit). Table S1 was
+    measured in the Kp 0.5 navigations (2.5), where the characterisation-fitted beetle turns
+    ~30 % less (runs of one-sided stimuli, attenuation, the controller picking high frequencies
+    when a beetle has not turned); the behaviour calibration fits this scale to Table S1 as
+    measured there. Bracket 0.8-2.0 (assumption)."""
     gain_log_sd: tuple[float, float] = (0.5, 0.6)
     """Fitted: log-SD of the response gain, beetles and stimuli together (Table S1 SDs)."""
     inter_beetle_fraction: float = 0.5
@@ -219,6 +225,7 @@ class ResponseParams:
             "unilateral_half_count": (1.0, 1e4),
             "unilateral_steepness": (0.1, 50.0),
             "unilateral_reset_s": (0.1, 1e5),
+            "yaw_rate_scale": (0.1, 5.0),
             "rest_activity": (0.0, 1.0),
             "run_tau_s": (0.05, 100.0),
             "freeze_rate_per_s": (0.0, 1.0),
@@ -241,7 +248,7 @@ class ResponseParams:
 
     def saturated_yaw_rate(self, side: Side | str, frequency_hz) -> np.ndarray:
         """Mean saturated contralateral yaw rate (deg/s, unsigned) at a frequency."""
-        return graded_rate(
+        return self.yaw_rate_scale * graded_rate(
             self.yaw_rate_knots_hz, self.yaw_rate_deg_s[0 if Side(side) is Side.LEFT else 1], frequency_hz
         )
 
@@ -625,7 +632,7 @@ class ResponseModel:
         )
         yaw = np.where(
             antenna & answered,
-            sign * np.maximum(rate, 0.0) * (self.antenna_gain[rows, side] * variation * multiplier),
+            sign * np.maximum(rate * p.yaw_rate_scale, 0.0) * (self.antenna_gain[rows, side] * variation * multiplier),
             0.0,
         )
         speed = np.where(

@@ -39,6 +39,7 @@ from beetle_sim.experiments.sweep import exclusive
 from beetle_sim.model_files import assets_dir
 
 CALIBRATED = (
+    "yaw_rate_scale",
     "rest_activity",
     "run_tau_s",
     "freeze_rate_per_s",
