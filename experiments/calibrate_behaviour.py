@@ -194,6 +194,28 @@ def _matrices(bank: list[dict], names: list[str]) -> tuple[np.ndarray, np.ndarra
     return theta, np.where(np.isfinite(x), x, fill)
 
 
+class _NoTracking:
+    """sbi's training tracker that keeps nothing (its default writes TensorBoard logs into the
+    working directory's ``sbi-logs/``); the training's outcome is in the report."""
+
+    log_dir = None
+
+    def log_metric(self, name, value, step=None) -> None:
+        pass
+
+    def log_metrics(self, metrics, step=None) -> None:
+        pass
+
+    def log_params(self, params) -> None:
+        pass
+
+    def add_figure(self, name, figure, step=None) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+
 def fit_posterior(bank: list[dict], targets: list[dict], seed: int, samples: int = 2000) -> tuple[np.ndarray, float]:
     """NPE on the bank for ``targets``: posterior samples at the paper's values (samples, params)
     and the fraction of the network's draws that fell outside the prior (its leakage)."""
@@ -206,7 +228,7 @@ def fit_posterior(bank: list[dict], targets: list[dict], seed: int, samples: int
     _, low, high = load_priors()
     torch.manual_seed(seed)
     prior = BoxUniform(torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32))
-    inference = NPE(prior=prior, show_progress_bars=False)
+    inference = NPE(prior=prior, show_progress_bars=False, tracker=_NoTracking())
     inference.append_simulations(torch.tensor(theta, dtype=torch.float32), torch.tensor(x, dtype=torch.float32))
     estimator = inference.train(training_batch_size=min(100, len(bank)), show_train_summary=False)
     posterior = inference.build_posterior(estimator)

@@ -57,7 +57,8 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
         assert any(n.startswith("s2/") for n in names) and "exclusions/unilateral" in names
 
 
-def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, capsys):
+def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     out = tmp_path / "cal"
     args = ["calibrate-behaviour", "--draws", "10", "--beetles", "1", "--predictive", "1", "--workers", "1"]
     assert main([*args, "--out", str(out)]) == 0
@@ -70,3 +71,4 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, capsys):
     (out / "bank.jsonl").write_text("\n".join(bank[:6]) + "\n")  # as if interrupted after six draws
     assert main([*args, "--out", str(out)]) == 0
     assert (out / "bank.jsonl").read_text().splitlines() == bank
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cal"]  # nothing (sbi's logs) in the working folder
