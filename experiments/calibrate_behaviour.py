@@ -302,6 +302,36 @@ def loro_rows(targets, bank, ex, seed, beetles, predict_draws) -> tuple[list[dic
     return rows, posteriors
 
 
+LORO_SUCCESS_N = 17
+"""Done-when 2 of issue 12: a held-out cell's success counts when it is inside the Wilson 95 %
+interval of the paper's rate at n = 17 (the paper's 14-20 analysed trials per pair)."""
+LORO_TOLERANCE = 0.30
+"""... and its navigation time and linear speed when within ±30 % of the paper's."""
+
+
+def loro_scores(rows: list[dict]) -> dict:
+    """How many held-out cells the leave-one-row-out predictions get right (Done-when 2)."""
+    from scipy import stats
+
+    from beetle_sim.experiments.analysis import load_paper_table_s2
+
+    paper = {(r["t_update_s"], r["kp"]): r for r in load_paper_table_s2()}
+    success = time_ = speed = 0
+    for r in rows:
+        p = paper[(r["t_update_s"], r["kp"])]
+        wins = round(p["success_rate_pct"] / 100.0 * LORO_SUCCESS_N)
+        ci = stats.binomtest(wins, LORO_SUCCESS_N).proportion_ci(0.95, method="wilson")
+        success += bool(100 * ci.low <= r["success_rate_pct"] <= 100 * ci.high)
+        time_ += bool(abs(r["navigation_time_s"] / p["navigation_time_s"] - 1.0) <= LORO_TOLERANCE)
+        speed += bool(abs(r["linear_speed_mm_s"] / p["linear_speed_mm_s"] - 1.0) <= LORO_TOLERANCE)
+    return {
+        "success_in_wilson_95": success,
+        "navigation_time_within_30pct": time_,
+        "linear_speed_within_30pct": speed,
+        "cells": len(rows),
+    }
+
+
 def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser(
         "calibrate-behaviour", parents=[common], help="calibrate the behaviour parameters by simulation-based inference"
@@ -417,6 +447,7 @@ def report_md(result: dict, targets: list[dict]) -> str:
         "| t_update | Kp | success % (paper) | navigation time s (paper) | linear speed mm/s (paper) |",
         "|---|---|---|---|---|",
     ]
+    score = loro_scores(result["loro_table_s2"])
     for r in result["loro_table_s2"]:
         p = paper[(r["t_update_s"], r["kp"])]
         lines.append(
@@ -425,6 +456,12 @@ def report_md(result: dict, targets: list[dict]) -> str:
             f"{r['linear_speed_mm_s']:.1f} ({p['linear_speed_mm_s']:.1f}) |"
         )
     lines += [
+        "",
+        f"Held-out cells whose success is inside the Wilson 95 % interval of the paper's at n = {LORO_SUCCESS_N}: "
+        f"**{score['success_in_wilson_95']}/{score['cells']}**; navigation time within ±30 %: "
+        f"**{score['navigation_time_within_30pct']}/{score['cells']}**; linear speed within ±30 %: "
+        f"**{score['linear_speed_within_30pct']}/{score['cells']}**. The predictions are the means of "
+        "posterior predictive simulations on the reduced backend.",
         "",
         "## Posterior predictive checks (every target)",
         "",

@@ -72,3 +72,25 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     assert main([*args, "--out", str(out)]) == 0
     assert (out / "bank.jsonl").read_text().splitlines() == bank
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal"]  # nothing (sbi's logs) in the working folder
+
+
+def test_the_paper_predicts_itself_and_a_far_prediction_scores_nothing():
+    from beetle_sim.experiments.analysis import load_paper_table_s2
+
+    paper = load_paper_table_s2()
+    assert cb.loro_scores(paper) == {
+        "success_in_wilson_95": 9,
+        "navigation_time_within_30pct": 9,
+        "linear_speed_within_30pct": 9,
+        "cells": 9,
+    }
+    far = [
+        {
+            **r,
+            "success_rate_pct": 0.0,
+            "navigation_time_s": 3 * r["navigation_time_s"],
+            "linear_speed_mm_s": 0.5 * r["linear_speed_mm_s"],
+        }
+        for r in paper
+    ]
+    assert set(cb.loro_scores(far).values()) == {0, 9}
