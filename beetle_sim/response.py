@@ -162,6 +162,15 @@ class ResponseParams:
     """Beetle-to-beetle spread (log-SD) of the freeze hazard: feigning is repeatable per individual
     and genetically correlated with locomotor activity (Miyatake et al. 2004, Krams et al. 2014).
     Bracket 0.3-1.2."""
+    escape_rate_per_s: float = 0.0
+    """Hazard of an escape bout (0: none): the beetle runs on at its stimulated speed and answers
+    no stimulus until the bout ends; a misoriented beetle leaves the floor in fewer than 15
+    decisions. Bracket 0-1/60 per s: turns "with forward runs", an escape strategy (3.3, Domenici
+    et al. 2008); cyborg insects that stop answering (Erickson et al. 2015: ~50 % reliable;
+    Sanchez et al. 2015: 60 % repeatability); no rate is published."""
+    escape_median_s: float = 5.0
+    """Median escape-bout length (lognormal, log-SD 1); bracket 2-20 s (a run across the
+    130 mm between the path and the floor's edge takes ~5-10 s at 15-25 mm/s)."""
     antenna_miss_probability: float = 0.0
     """Chance an antenna stimulus gives no turn. Bracket 0-0.3: ~50 % of cockroaches responded
     reliably (Erickson et al. 2015), 60 % repeatability (Sanchez et al. 2015); Table S1's SDs hold
@@ -232,6 +241,8 @@ class ResponseParams:
             "freeze_median_s": (0.1, 3600.0),
             "freeze_log_sd": (0.0, 3.0),
             "freeze_wake_probability": (0.0, 1.0),
+            "escape_rate_per_s": (0.0, 1.0),
+            "escape_median_s": (0.1, 600.0),
             "activity_log_sd": (0.0, 3.0),
             "antenna_miss_probability": (0.0, 1.0),
             "antenna_stop_probability": (0.0, 1.0),
@@ -536,6 +547,8 @@ class ResponseModel:
         self._next_switch_s = np.full(k, np.inf)
         self._frozen = np.zeros(k, dtype=bool)
         self._freeze_switch_s = np.full(k, np.inf)
+        self._escaping = np.zeros(k, dtype=bool)
+        self._escape_switch_s = np.full(k, np.inf)
         self._steps_done = np.zeros(k, dtype=np.int64)
         self._run_start_step = np.zeros(k, dtype=np.int64)
         """The step at which each row's last answered stimulus (or its trial) started a run (counted
@@ -564,9 +577,9 @@ class ResponseModel:
 
     def start_trial(self, k: int, rng: np.random.Generator) -> None:
         """Start row ``k``'s trial now (its session clock), its random streams from ``rng``."""
-        # stimulus gains, speed, wander, pauses, freezes, failed responses (the first four as
-        # before the last two existed: spawn's children do not depend on how many are taken)
-        streams = rng.spawn(6)
+        # stimulus gains, speed, wander, pauses, freezes, failed responses, escapes (the first
+        # four as before the others existed: spawn's children do not depend on how many are taken)
+        streams = rng.spawn(7)
         self._streams[k] = streams
         self.trial_start_clock_s[k] = self.session.clock_s[k]
         self._speed_state[k] = float(streams[1].standard_normal())
@@ -578,6 +591,16 @@ class ResponseModel:
         self._steps_done[k] = self._run_start_step[k] = 0  # being placed at the origin starts it off
         self._frozen[k] = False
         self._freeze_switch_s[k] = self._mobile_bout(k)
+        self._escaping[k] = False
+        self._escape_switch_s[k] = self._calm_bout(k)
+
+    def _calm_bout(self, k: int) -> float:
+        """Time until row ``k``'s next escape, at its hazard now (redrawn when the hazard changes)."""
+        rate = self.params.escape_rate_per_s * float(self.fatigue(k))
+        return math.inf if rate <= 0 else float(self._streams[k][6].exponential(1.0 / rate))
+
+    def _escape_bout(self, k: int) -> float:
+        return float(self.params.escape_median_s * math.exp(self._streams[k][6].standard_normal()))
 
     def _walking_bout(self, k: int) -> float:
         rate = self.params.pause_rate_per_s
@@ -646,11 +669,14 @@ class ResponseModel:
             self._next_switch_s[k] = self.time_s[k] + self._walking_bout(k)
         for k in rows[~self._frozen[rows]]:  # the session's fatigue moved the freeze hazard
             self._freeze_switch_s[k] = self.time_s[k] + self._mobile_bout(k)
+        for k in rows[~self._escaping[rows]]:  # and the escape hazard
+            self._escape_switch_s[k] = self.time_s[k] + self._calm_bout(k)
         return yaw, speed
 
     def _answered(self, rows: np.ndarray, antenna: np.ndarray) -> np.ndarray:
-        """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not); a
-        response may miss, or an antenna stimulus stop the beetle instead (then it pauses)."""
+        """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not), an
+        escaping one answers none; a response may miss, or an antenna stimulus stop the beetle
+        instead (then it pauses)."""
         p = self.params
         u = np.array([self._streams[k][5].random(2) for k in rows]).reshape(len(rows), 2)
         fatigue = self.fatigue(rows)
@@ -660,11 +686,12 @@ class ResponseModel:
         waking = frozen & (u[:, 1] < p.freeze_wake_probability)
         for k in rows[waking]:
             self._frozen[k] = False
-        stopped = ~(frozen & ~waking) & (u[:, 0] >= miss) & (u[:, 0] < miss + stop)
+        deaf = (frozen & ~waking) | self._escaping[rows]
+        stopped = ~deaf & (u[:, 0] >= miss) & (u[:, 0] < miss + stop)
         for k in rows[stopped]:
             self._paused[k] = True
             self._next_switch_s[k] = self.time_s[k] + self._pause_bout(k)
-        return ~(frozen & ~waking) & (u[:, 0] >= miss + stop)
+        return ~deaf & (u[:, 0] >= miss + stop)
 
     def _store(self, rows, duration, yaw, speed) -> None:
         if np.any(self._ev_n[rows] >= self._slots):
@@ -753,10 +780,14 @@ class ResponseModel:
         self._speed_state[rows], self._wander_state[rows] = speed_noise[last], wander[last]
         walking = self._walking_mask(rows, times, steps)
         frozen = self._frozen_mask(rows, times, steps)
-        # Stop-and-go: a run started by the last answered stimulus decays to the resting activity.
+        escaping = self._two_state_mask(
+            rows, times, steps, self._escaping, self._escape_switch_s, self._escape_bout, self._calm_bout
+        )
+        # Stop-and-go: a run started by the last answered stimulus decays to the resting activity;
+        # an escaping beetle runs on at full activity, through pauses.
         since_run = self.dt * (self._steps_done[rows, None] - self._run_start_step[rows, None] + np.arange(1, n + 1))
         activity = p.rest_activity + (1.0 - p.rest_activity) * np.exp(-since_run / p.run_tau_s)
-        moving = walking * activity
+        moving = np.where(escaping, 1.0, walking * activity)
         speed = self.free_speed[rows, None] * np.maximum(1.0 + p.speed_fluctuation * speed_noise, 0.0) * moving
         yaw = self.wander_sd[rows, None] * wander * moving
         induced = np.zeros((m, n))

@@ -45,6 +45,8 @@ CALIBRATED = (
     "freeze_rate_per_s",
     "freeze_median_s",
     "freeze_wake_probability",
+    "escape_rate_per_s",
+    "escape_median_s",
     "antenna_miss_probability",
     "antenna_stop_probability",
     "failure_fatigue",
