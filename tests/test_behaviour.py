@@ -130,3 +130,17 @@ def test_every_beetle_builder_takes_the_profile():
     batch.close()
     with pytest.raises(ValueError, match="--profile must be one of"):
         SweepConfig(profile="best")
+
+
+def test_an_escaping_beetle_runs_on_and_answers_nothing(params):
+    p = replace(params, rest_activity=0.1, run_tau_s=1.0, escape_rate_per_s=0.2, escape_median_s=60.0)
+    model = _model(p, rows=40)
+    rows = np.arange(40)
+    _, speed = model.advance(rows, np.full(40, 5000))  # 10 s: most beetles have started an escape
+    escaping = model._escaping.copy()
+    assert 0.6 < escaping.mean() < 1.0
+    free = model.free_speed
+    assert np.allclose(speed[escaping, -1], free[escaping])  # full speed, long after any stimulus
+    assert np.all(speed[~escaping, -1] < 0.2 * free[~escaping])  # the others rest
+    yaw, _ = model.deliver(rows, [AntennaStimulus("left", 30.0)] * 40)
+    assert np.all(yaw[escaping] == 0.0) and np.all(yaw[~escaping] < 0.0)
