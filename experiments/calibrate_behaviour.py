@@ -266,14 +266,15 @@ def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
     plt = pyplot()
     _, low, high = load_priors()
     n = len(CALIBRATED)
-    fig, axes = plt.subplots(n, n, figsize=(2.0 * n, 2.0 * n))
+    shown = samples[:500]  # enough to show each pair's shape, in a file of a few hundred kB
+    fig, axes = plt.subplots(n, n, figsize=(1.3 * n, 1.3 * n))
     for i in range(n):
         for j in range(n):
             ax = axes[i, j]
             if i == j:
                 ax.hist(samples[:, i], bins=30, range=(low[i], high[i]), color="C0")
             elif i > j:
-                ax.plot(samples[:, j], samples[:, i], ".", ms=1, alpha=0.3)
+                ax.plot(shown[:, j], shown[:, i], ".", ms=1, alpha=0.3)
                 ax.set_xlim(low[j], high[j])
                 ax.set_ylim(low[i], high[i])
             else:
@@ -284,7 +285,7 @@ def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
                 ax.set_ylabel(CALIBRATED[i], fontsize=7)
             ax.tick_params(labelsize=6)
     fig.suptitle("Final posterior: marginals (diagonal) and pairs, over the prior brackets")
-    return save(fig, out / "posterior_pairs.png")
+    return save(fig, out / "posterior_pairs.png", dpi=70)
 
 
 def loro_rows(targets, bank, ex, seed, beetles, predict_draws) -> tuple[list[dict], dict]:
