@@ -3,8 +3,9 @@
 - ``s1``: the response model fitted to Table S1 and the response figures (``beetle-sim fit``),
   with the issue-12 mechanisms off: a beetle that walks steadily and always answers.
 - ``prior``: ``s1`` plus the stop-and-go, immobility and failing-response mechanisms at the
-  medians of their literature brackets (``assets/profiles/prior.json``, a source per value). No
-  Table S2 number went into it, so its sweep predicts the whole table.
+  medians of their literature brackets (``assets/profiles/prior.json``, a source per value). Of
+  Table S2 only one relation went into it (speed grows with stimuli per second, behind
+  ``rest_activity``'s bracket; declared in its ``saw``), so its sweep predicts the table's cells.
 - ``calibrated``: the posterior point estimate of the behaviour calibration
   (``assets/profiles/calibrated.json``, written by that calibration with the data it saw).
 

@@ -30,6 +30,8 @@ from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus, Side, Stimulus
 from beetle_sim.validation import check_range
 
 CHANNELS = ("left", "right", "elytra")
+ESCAPE_LOG_SD = 1.0
+"""Log-SD of the escape bouts' lengths (assumption; ``ResponseParams.escape_median_s``)."""
 MAX_REST_S = 86_400.0
 """The longest rest between trials accepted (a day): longer ones are input errors, not sessions."""
 FITTED_FIELDS = (
@@ -169,7 +171,7 @@ class ResponseParams:
     et al. 2008); cyborg insects that stop answering (Erickson et al. 2015: ~50 % reliable;
     Sanchez et al. 2015: 60 % repeatability); no rate is published."""
     escape_median_s: float = 5.0
-    """Median escape-bout length (lognormal, log-SD 1); bracket 2-20 s (a run across the
+    """Median escape-bout length (lognormal, log-SD ``ESCAPE_LOG_SD``); bracket 2-20 s (a run across the
     130 mm between the path and the floor's edge takes ~5-10 s at 15-25 mm/s)."""
     antenna_miss_probability: float = 0.0
     """Chance an antenna stimulus gives no turn. Bracket 0-0.3: ~50 % of cockroaches responded
@@ -594,13 +596,26 @@ class ResponseModel:
         self._escaping[k] = False
         self._escape_switch_s[k] = self._calm_bout(k)
 
+    def _until_onset(self, k: int, rate: float, stream: int) -> float:
+        """Time until row ``k``'s next bout of a kind with hazard ``rate`` x its fatigue now
+        (memoryless: redrawn whenever the hazard changes), from random stream ``stream``."""
+        rate *= float(self.fatigue(k))
+        return math.inf if rate <= 0 else float(self._streams[k][stream].exponential(1.0 / rate))
+
+    def _lognormal_bout(self, k: int, median_s: float, log_sd: float, stream: int) -> float:
+        return float(median_s * math.exp(log_sd * self._streams[k][stream].standard_normal()))
+
+    def _mobile_bout(self, k: int) -> float:
+        return self._until_onset(k, self.freeze_rate[k], 4)
+
+    def _freeze_bout(self, k: int) -> float:
+        return self._lognormal_bout(k, self.params.freeze_median_s, self.params.freeze_log_sd, 4)
+
     def _calm_bout(self, k: int) -> float:
-        """Time until row ``k``'s next escape, at its hazard now (redrawn when the hazard changes)."""
-        rate = self.params.escape_rate_per_s * float(self.fatigue(k))
-        return math.inf if rate <= 0 else float(self._streams[k][6].exponential(1.0 / rate))
+        return self._until_onset(k, self.params.escape_rate_per_s, 6)
 
     def _escape_bout(self, k: int) -> float:
-        return float(self.params.escape_median_s * math.exp(self._streams[k][6].standard_normal()))
+        return self._lognormal_bout(k, self.params.escape_median_s, ESCAPE_LOG_SD, 6)
 
     def _walking_bout(self, k: int) -> float:
         rate = self.params.pause_rate_per_s
@@ -612,15 +627,6 @@ class ResponseModel:
     def fatigue(self, rows) -> np.ndarray:
         """The failure multiplier of ``rows``: 1 + failure_fatigue x their mean lost responsiveness."""
         return 1.0 + self.params.failure_fatigue * (1.0 - self.session.level[rows].mean(axis=-1))
-
-    def _mobile_bout(self, k: int) -> float:
-        """Time until row ``k``'s next freeze, at its hazard now (memoryless: redrawn when it changes)."""
-        rate = self.freeze_rate[k] * float(self.fatigue(k))
-        return math.inf if rate <= 0 else float(self._streams[k][4].exponential(1.0 / rate))
-
-    def _freeze_bout(self, k: int) -> float:
-        p = self.params
-        return float(p.freeze_median_s * math.exp(p.freeze_log_sd * self._streams[k][4].standard_normal()))
 
     def deliver(self, rows, stimuli: list[Stimulus]) -> tuple[np.ndarray, np.ndarray]:
         """Register one stimulus on each of ``rows`` now; return the responses' signed saturated
@@ -649,13 +655,11 @@ class ResponseModel:
         frequency = np.array([s.frequency_hz if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
         sign = np.array([s.turn_sign if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
         rate = np.where(
-            side == 0,
-            graded_rate(p.yaw_rate_knots_hz, p.yaw_rate_deg_s[0], frequency),
-            graded_rate(p.yaw_rate_knots_hz, p.yaw_rate_deg_s[1], frequency),
+            side == 0, p.saturated_yaw_rate(Side.LEFT, frequency), p.saturated_yaw_rate(Side.RIGHT, frequency)
         )
         yaw = np.where(
             antenna & answered,
-            sign * np.maximum(rate * p.yaw_rate_scale, 0.0) * (self.antenna_gain[rows, side] * variation * multiplier),
+            sign * np.maximum(rate, 0.0) * (self.antenna_gain[rows, side] * variation * multiplier),
             0.0,
         )
         speed = np.where(
@@ -761,6 +765,12 @@ class ResponseModel:
             rows, times, steps, self._frozen, self._freeze_switch_s, self._freeze_bout, self._mobile_bout
         )
 
+    def _escaping_mask(self, rows: np.ndarray, times: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """True where the beetle escapes (runs on, answering nothing: lognormal bouts at a hazard)."""
+        return self._two_state_mask(
+            rows, times, steps, self._escaping, self._escape_switch_s, self._escape_bout, self._calm_bout
+        )
+
     def advance(self, rows, steps) -> tuple[np.ndarray, np.ndarray]:
         """Desired yaw rate (deg/s) and forward speed (mm/s), (m, max steps), for the next
         ``steps[j]`` body steps of each row; a row's values past its steps are padding.
@@ -780,9 +790,7 @@ class ResponseModel:
         self._speed_state[rows], self._wander_state[rows] = speed_noise[last], wander[last]
         walking = self._walking_mask(rows, times, steps)
         frozen = self._frozen_mask(rows, times, steps)
-        escaping = self._two_state_mask(
-            rows, times, steps, self._escaping, self._escape_switch_s, self._escape_bout, self._calm_bout
-        )
+        escaping = self._escaping_mask(rows, times, steps)
         # Stop-and-go: a run started by the last answered stimulus decays to the resting activity;
         # an escaping beetle runs on at full activity, through pauses.
         since_run = self.dt * (self._steps_done[rows, None] - self._run_start_step[rows, None] + np.arange(1, n + 1))

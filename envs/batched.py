@@ -30,6 +30,7 @@ from beetle_sim.envs.task import (
     ProtocolSchedule,
     RewardWeights,
 )
+from beetle_sim.profiles import DEFAULT_PROFILE
 from beetle_sim.response import load_response_params
 from beetle_sim.validation import check_count
 
@@ -55,7 +56,7 @@ class BatchedEnv(VecEnv):
         reward_weights: RewardWeights | None = None,
         mocap: MocapParams | None = None,
         response_overrides: dict | None = None,
-        profile: str = "s1",
+        profile: str = DEFAULT_PROFILE,
         seed: int = 0,
         record: bool = False,
     ):

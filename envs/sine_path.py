@@ -32,6 +32,7 @@ from beetle_sim.envs.task import (
     decode_action,
     stimulus_of,
 )
+from beetle_sim.profiles import DEFAULT_PROFILE
 from beetle_sim.response import load_response_params
 
 __all__ = [
@@ -79,7 +80,7 @@ class SinePathEnv(gym.Env):
         render_size: tuple[int, int] = (480, 640),
         backend: str = "physics",
         beetle: Beetle | None = None,
-        profile: str = "s1",
+        profile: str = DEFAULT_PROFILE,
     ):
         check_backend(backend)
         if backend == "reduced" and render_mode is not None:

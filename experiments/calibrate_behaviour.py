@@ -26,6 +26,7 @@ import csv
 import json
 import math
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -93,7 +94,8 @@ def load_targets(path: Path | None = None) -> list[dict]:
         targets = json.loads(path.read_text())["targets"]
         for t in targets:
             t["value"] = float(t["value"])
-            str(t["name"]), str(t["source"])
+            if not (isinstance(t["name"], str) and isinstance(t["source"], str) and t["source"]):
+                raise ValueError(f"target {t!r} needs a name and a source")
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
         raise ValueError(
             f"{str(path)!r} is not a calibration-data file (targets: name, value, source): {err!r}"
@@ -160,11 +162,12 @@ def read_bank(path: Path) -> list[dict]:
     if not path.is_file():
         return []
     rows = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
+    lines = path.read_text().splitlines()
+    for n, line in enumerate(lines, 1):
         try:
             rows.append(json.loads(line))
         except json.JSONDecodeError as err:
-            if n == len(path.read_text().splitlines()):  # a line cut by an interrupt: rerun that draw
+            if n == len(lines):  # a line cut by an interrupt: rerun that draw
                 break
             raise ValueError(f"{path}:{n} is not a bank line: {err}") from err
     return rows
@@ -191,8 +194,9 @@ def _matrices(bank: list[dict], names: list[str]) -> tuple[np.ndarray, np.ndarra
     theta = np.array([[r["theta"][n] for n in CALIBRATED] for r in bank], dtype=float)
     x = np.array([[r["stats"].get(n, math.nan) for n in names] for r in bank], dtype=float)
     # A cell with no successful trial has no navigation time: the bank's mean stands in for it.
-    fill = np.nanmean(np.where(np.isfinite(x), x, np.nan), axis=0)
-    fill = np.where(np.isfinite(fill), fill, 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a column undefined in every draw: 0
+        fill = np.nan_to_num(np.nanmean(x, axis=0))
     return theta, np.where(np.isfinite(x), x, fill)
 
 

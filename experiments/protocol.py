@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from beetle_sim.envs.task import LOOKAHEAD_MM, REST_S, T_UPDATES, TRIALS_PER_BEETLE, UNILATERAL_LIMIT
+from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
 from beetle_sim.walker import window_speed
 
@@ -48,7 +49,7 @@ class SweepConfig:
     lookahead_mm: float = LOOKAHEAD_MM
     response_overrides: dict = field(default_factory=dict)
     """ResponseParams fields changed from the profile's model (sensitivity runs)."""
-    profile: str = "s1"
+    profile: str = DEFAULT_PROFILE
     """The beetle model (``beetle_sim.profiles``): ``s1``, ``prior`` or ``calibrated``."""
     backend: str = "physics"
     """The body: the MuJoCo hexapod, or the reduced planar kinematics (beetle_sim.reduced)."""
@@ -79,8 +80,6 @@ class SweepConfig:
         low, high = ANTENNA_FREQUENCY_RANGE_HZ
         if not low <= self.fixed_hz <= high:  # also refuses NaN
             raise ValueError(f"--fixed-hz must be in [{low:g}, {high:g}], got {self.fixed_hz}")
-        from beetle_sim.profiles import PROFILES
-
         if self.profile not in PROFILES:
             raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
         if (self.controller == "policy") != bool(self.policy):
@@ -155,12 +154,12 @@ def trial_metrics(info: dict, path) -> dict:
         if i1 < len(t):
             angles.append(math.degrees(heading[i1] - heading[max(i0 - 1, 0)]))
     gains = []
-    fine = window_speed(t, xy[:, 0], xy[:, 1]) if len(t) > 2 else np.zeros(len(t))
+    onsets = np.searchsorted(t, [s["time_s"] for s in stimuli if s["kind"] == "elytra"])
     span = round(ELYTRA_WINDOW_S / dt)
-    for s in stimuli:
-        i0 = int(np.searchsorted(t, s["time_s"]))
-        if s["kind"] == "elytra" and i0 >= span and i0 + span <= len(t):
-            gains.append(float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()))
+    onsets = onsets[(onsets >= span) & (onsets + span <= len(t))]
+    if len(onsets):
+        fine = window_speed(t, xy[:, 0], xy[:, 1])
+        gains = [float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()) for i0 in onsets]
     run = longest_unilateral_run(stimuli)
     lost = float(info["lost_frame_fraction"])
     exclusion = "unilateral" if run >= UNILATERAL_LIMIT else ("marker_loss" if lost > MARKER_LOSS_LIMIT else "")

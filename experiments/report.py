@@ -11,6 +11,7 @@ from beetle_sim.experiments import analysis, figures, responses
 from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, load_paper_table_s2
 from beetle_sim.experiments.comparison import MEASURES
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
+from beetle_sim.profiles import DEFAULT_PROFILE, load_profile
 from beetle_sim.response import FITTED_FIELDS, ResponseParams
 
 PAPER_EXCLUSIONS = {"trials": 228, "unilateral": 30, "marker_loss": 41, "analysed": 157, "successes": 112}
@@ -93,12 +94,10 @@ def field_docstring(source: str, name: str) -> str:
     return " ".join(rest[3 : rest.index('"""', 3)].split())
 
 
-def assumptions_md(overrides: dict | None = None, profile: str = "s1") -> str:
+def assumptions_md(overrides: dict | None = None, profile: str = DEFAULT_PROFILE) -> str:
     """Every response parameter that is not fitted, with the value this run used and its
     docstring's source; a value set by the profile or changed by ``--vary`` is marked."""
     import inspect
-
-    from beetle_sim.profiles import load_profile
 
     source = inspect.getsource(ResponseParams)
     lines = ["| Parameter | Value | Source or reason |", "|---|---|---|"]
@@ -116,9 +115,7 @@ def assumptions_md(overrides: dict | None = None, profile: str = "s1") -> str:
 
 def profile_text(config: dict) -> str:
     """Which profile ran and what data it saw, for a report's first lines."""
-    from beetle_sim.profiles import load_profile
-
-    return load_profile(config.get("profile", "s1")).describe()
+    return load_profile(config.get("profile", DEFAULT_PROFILE)).describe()
 
 
 def report_md(
@@ -244,7 +241,7 @@ def report_md(
         "",
         "The body's and the gait's assumptions are in `assets/README.md`; the response model's:",
         "",
-        assumptions_md(config.get("response_overrides"), config.get("profile", "s1")),
+        assumptions_md(config.get("response_overrides"), config.get("profile", DEFAULT_PROFILE)),
         "",
     ]
     return "\n".join(lines)

@@ -76,9 +76,10 @@ def table_s1_match(rows: list[dict]) -> dict:
 
 def elytra_gain(records: list[dict], kp: float | None = TABLE_S1_KP) -> dict:
     """Mean and SD of the per-stimulus elytra speed gain (mm/s) in the analysed navigations."""
-    gains = [g for r in records if not r["excluded"] and kp in (None, r["kp"]) for g in r.get("elytra_gains_mm_s", [])]
+    chosen = [r for r in records if not r["excluded"] and kp in (None, r["kp"])]
+    gains = [g for r in chosen for g in r.get("elytra_gains_mm_s", [])]
     mean, sd = (float(np.mean(gains)), float(np.std(gains, ddof=1))) if len(gains) > 1 else (math.nan, math.nan)
-    return {"mean_mm_s": mean, "sd_mm_s": sd, "n": len(gains), "beetles": len({r["beetle"] for r in records})}
+    return {"mean_mm_s": mean, "sd_mm_s": sd, "n": len(gains), "beetles": len({r["beetle"] for r in chosen})}
 
 
 def session_attenuation(records: list[dict]) -> dict:

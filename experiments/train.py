@@ -31,6 +31,7 @@ from beetle_sim import jsonio
 from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
 from beetle_sim.envs.sine_path import OBSERVATION
 from beetle_sim.experiments.options import add_backend, add_profile, add_seed, output_folder
+from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES
 
 
 @dataclass(frozen=True)
@@ -131,7 +132,7 @@ class TrainConfig:
     backend: str = "reduced"
     population_seed: int = 1
     eval_population_seed: int = 2
-    profile: str = "s1"
+    profile: str = DEFAULT_PROFILE
     """The beetle model trained and evaluated on (``beetle_sim.profiles``)."""
     checkpoint_every: int = 25_000
     eval_every: int = 25_000
@@ -150,8 +151,6 @@ class TrainConfig:
             )
         if self.backend not in BACKENDS:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
-        from beetle_sim.profiles import PROFILES
-
         if self.profile not in PROFILES:
             raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
         if self.vec not in ("subproc", "batched"):
@@ -247,7 +246,7 @@ class _EnvFactory:
     action_type: str
     backend: str
     population_seed: int
-    profile: str = "s1"
+    profile: str = DEFAULT_PROFILE
 
     def __call__(self):
         from beetle_sim.envs.session import ProtocolEnv
