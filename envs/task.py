@@ -3,7 +3,8 @@
 vector envs (``beetle_sim.envs.batched``: K trials on the reduced or the physics backend).
 
 One step of a trial delivers at most one stimulus, then lets ``t_update`` seconds of simulated
-time pass (2.4: the controller decides every t_update). A trial ends when the beetle reaches
+time pass after its train (2.4: the controller decides every t_update; ``DECISION_CLOCKS`` for
+the reading, and the onset-to-onset one beside it). A trial ends when the beetle reaches
 the destination circle (terminated, success), leaves the Styrofoam sheet (terminated, failure),
 the physics goes unstable (terminated, flagged), or after ``max_time_s`` (truncated, failure).
 Observations come from the motion-capture model only (``envs/mocap.py``); the true state is in
@@ -52,6 +53,14 @@ SPEED_WINDOW_S = 0.5
 """The observation's speed and turn rate: over the last 0.5 s of capture."""
 REWARD_SAMPLE_HZ = 10
 """Distance to the path enters the reward at 10 Hz (the paper samples it every 500 ms)."""
+DECISION_CLOCKS = ("after_train", "fixed")
+"""When the next decision comes. ``after_train`` (the default): t_update after the stimulus
+train ends, so a step lasts t_update plus the train it delivered (antenna 0.4 s, elytra 0.2 s),
+the loop of a controller that waits out each train before it sleeps t_update. ``fixed``: every
+t_update from onset to onset. The paper says only "every t_update" (2.4); Table S2's control
+effort per decision interval, 0.71-0.74 / 0.76-0.80 / 0.81-0.83 at t_update 1.0 / 1.5 / 2.0
+(literature.md), is what a 0.4 s train waited out gives, t / (t + 0.4) = 0.71 / 0.79 / 0.83,
+and the fixed clock gives 1.00 (every decision stimulates)."""
 
 OBSERVATION: tuple[tuple[str, str, float], ...] = (
     ("x", "mm, floor frame", 600.0),
@@ -122,6 +131,8 @@ class TaskSpec:
     """A path of one's own instead of the sine (it is swapped for the reversed trials)."""
     t_update: float = 1.0
     """Default decision interval (a reset option overrides it per trial)."""
+    decision_clock: str = "after_train"
+    """``DECISION_CLOCKS``: whether a step also lasts the train it delivered."""
     max_time_s: float = MAX_TIME_S
     goal_radius_mm: float = GOAL_RADIUS_MM
     lookahead_mm: float = LOOKAHEAD_MM
@@ -133,6 +144,8 @@ class TaskSpec:
     def __post_init__(self) -> None:
         if self.action_type not in ("discrete", "continuous"):
             raise ValueError(f"action_type must be 'discrete' or 'continuous', got {self.action_type!r}")
+        if self.decision_clock not in DECISION_CLOCKS:
+            raise ValueError(f"decision_clock must be one of {', '.join(DECISION_CLOCKS)}, got {self.decision_clock!r}")
         check_range("t_update", self.t_update, *T_UPDATE_RANGE_S)
         for name, low, high in (
             ("max_time_s", *MAX_TIME_RANGE_S),
@@ -423,6 +436,7 @@ class SinePathTask:
         kind = np.array([d[0] for d in decoded], dtype=int)
         freq = np.array([d[1] for d in decoded])
         stimulated = kind != NONE
+        train_s = np.zeros(len(rows))
         records = [
             {"time_s": float(self.time_s[k]), "kind": "none", "side": "", "frequency_hz": 0.0, "response_deg_s": 0.0}
             for k in rows
@@ -440,6 +454,7 @@ class SinePathTask:
                     response_deg_s=float(amp),
                 )
                 self.stimuli[rows[j]].append(records[j])
+                train_s[j] = stimulus.duration_s
         antenna = kind >= LEFT
         self.last_kind[rows] = kind
         self.last_frequency[rows] = np.where(antenna, freq, 0.0)
@@ -449,7 +464,8 @@ class SinePathTask:
         self.run_count[rows] = np.where(stimulated, np.where(antenna, run, 0), self.run_count[rows])
         self.run_side[rows] = np.where(stimulated, side, self.run_side[rows])
 
-        steps = self.beetles.steps_for(self.t_update[rows])
+        wait = self.t_update[rows] + (train_s if self.spec.decision_clock == "after_train" else 0.0)
+        steps = self.beetles.steps_for(wait)
         self.done[rows] = True  # in flight: not to be stepped again before finish_step
         return _Pending(rows, stimulated, records, steps, self.beetles.start_advance(rows, steps))
 

@@ -144,8 +144,8 @@ def simulate(config: SweepConfig) -> list[dict]:
 def simulate_unit(job: tuple[int, dict, int]) -> dict:
     """One executor unit: draw ``index`` simulated, its statistics returned."""
     index, theta, beetles = job
-    records = simulate(draw_config(theta, index, beetles))
-    return {"index": index, "theta": theta, "stats": statistics(records)}
+    config = draw_config(theta, index, beetles)
+    return {"index": index, "theta": theta, "stats": statistics(simulate(config)), "config_digest": config.digest()}
 
 
 def prior_draws(seed: int, count: int) -> list[dict]:
@@ -177,11 +177,17 @@ def run_bank(out: Path, draws: int, seed: int, beetles: int, ex, progress=None) 
     """Simulate the draws not yet in ``out/bank.jsonl``, appending each as it finishes."""
     path = out / "bank.jsonl"
     done = read_bank(path)
+    for row in done:  # a bank resumes only under the simulator that began it
+        if row.get("config_digest") != draw_config(row["theta"], row["index"], beetles).digest():
+            raise ValueError(
+                f"{path}: draw {row['index']} was simulated under another configuration (another --beetles, "
+                "decision clock, prior or beetle-sim version): give this bank a new --out"
+            )
     path.write_text("".join(jsonio.dumps(r) + "\n" for r in done))  # drop a cut last line
     have = {r["index"] for r in done}
     todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws)) if i not in have]
     with path.open("a") as f:
-        for _, row in ex.stream(simulate_unit, todo):
+        for _, row in ex.stream(simulate_unit, todo) if todo else ():
             f.write(jsonio.dumps(row) + "\n")
             f.flush()
             done.append(row)

@@ -59,6 +59,7 @@ def load_run(folder: Path) -> tuple[str, dict, list[dict]]:
     if not meta_path.is_file():
         raise ValueError(f"{folder} is not a sweep or evaluate output folder (no sweep.json)")
     config = json.loads(meta_path.read_text())["config"]
+    config.setdefault("decision_clock", "fixed")  # folders from before the option ran on the fixed clock
     records = load_all(SweepConfig(**config), folder)
     expected = config["beetles"] * config["trials"]
     if len(records) < expected:

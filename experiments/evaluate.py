@@ -58,6 +58,7 @@ def run_evaluate(args: argparse.Namespace) -> dict:
         policy=str(args.policy),
         policy_sha256=file_sha256(args.policy),
         profile=args.profile,
+        decision_clock=args.decision_clock,
     )
     with executor(args) as ex:
         records, info = one_sweep(config, args.out, ex)

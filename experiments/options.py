@@ -10,6 +10,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from beetle_sim.beetle import BACKENDS
+from beetle_sim.envs.task import DECISION_CLOCKS
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.response import ResponseParams
 
@@ -132,6 +133,13 @@ def add_design(parser: argparse.ArgumentParser) -> None:
     """--beetles and --trials of the replication design, defaults from ``SweepConfig``."""
     parser.add_argument("--beetles", type=int, default=SweepConfig.beetles, help="virtual beetles")
     parser.add_argument("--trials", type=int, default=SweepConfig.trials, help="trials per beetle")
+    parser.add_argument(
+        "--decision-clock",
+        choices=DECISION_CLOCKS,
+        default=SweepConfig.decision_clock,
+        help="after_train: the next decision t_update after the stimulus train ends (Table S2's "
+        f"stimuli per decision); fixed: every t_update from onset; default {SweepConfig.decision_clock}",
+    )
 
 
 def parse_vary(items: list[str], flag: str = "--vary") -> list[tuple[str, list[float]]]:

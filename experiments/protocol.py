@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from beetle_sim.envs.task import LOOKAHEAD_MM, REST_S, T_UPDATES, TRIALS_PER_BEETLE, UNILATERAL_LIMIT
+from beetle_sim.envs.task import DECISION_CLOCKS, LOOKAHEAD_MM, REST_S, T_UPDATES, TRIALS_PER_BEETLE, UNILATERAL_LIMIT
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
 from beetle_sim.walker import window_speed
@@ -47,6 +47,8 @@ class SweepConfig:
     population_seed: int = 0
     fixed_hz: float = 25.0
     lookahead_mm: float = LOOKAHEAD_MM
+    decision_clock: str = "after_train"
+    """When the next decision comes (``beetle_sim.envs.task.DECISION_CLOCKS``)."""
     response_overrides: dict = field(default_factory=dict)
     """ResponseParams fields changed from the profile's model (sensitivity runs)."""
     profile: str = DEFAULT_PROFILE
@@ -80,6 +82,9 @@ class SweepConfig:
         low, high = ANTENNA_FREQUENCY_RANGE_HZ
         if not low <= self.fixed_hz <= high:  # also refuses NaN
             raise ValueError(f"--fixed-hz must be in [{low:g}, {high:g}], got {self.fixed_hz}")
+        if self.decision_clock not in DECISION_CLOCKS:
+            clocks = ", ".join(DECISION_CLOCKS)
+            raise ValueError(f"--decision-clock must be one of {clocks}, got {self.decision_clock!r}")
         if self.profile not in PROFILES:
             raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
         if (self.controller == "policy") != bool(self.policy):
@@ -206,7 +211,7 @@ class TrialBatch:
         params = load_response_params(profile=config.profile, **config.response_overrides)
         self.task = make_task(
             slots, config.backend, config.population_seed, params, record=True, threads=threads,
-            action_type=action_type,
+            action_type=action_type, decision_clock=config.decision_clock,
         )  # fmt: skip
         self.slots = slots
 

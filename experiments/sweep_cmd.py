@@ -61,6 +61,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         fixed_hz=args.fixed_hz,
         backend=args.backend,
         profile=args.profile,
+        decision_clock=args.decision_clock,
     )
     with executor(args) as ex:
         return _run(args, config, variants, ex)

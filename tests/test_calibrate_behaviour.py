@@ -35,6 +35,15 @@ def test_a_bank_cut_mid_line_resumes_and_a_bad_line_inside_is_refused(tmp_path):
         cb.read_bank(path)
 
 
+def test_a_bank_begun_under_another_configuration_is_refused(tmp_path):
+    theta = cb.prior_draws(0, 1)[0]
+    row = {"index": 0, "theta": theta, "stats": {}, "config_digest": cb.draw_config(theta, 0, 19).digest()}
+    (tmp_path / "bank.jsonl").write_text(json.dumps(row) + "\n")
+    with pytest.raises(ValueError, match="draw 0 was simulated under another configuration"):
+        cb.run_bank(tmp_path, 1, 0, 2, ex=None)  # --beetles 2 now, 19 then
+    assert cb.run_bank(tmp_path, 1, 0, 19, ex=None) == [row]  # the same simulator resumes
+
+
 def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeypatch):
     seen = {}
 

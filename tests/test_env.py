@@ -178,6 +178,7 @@ def test_default_path_is_the_papers_sine():
         ({"action_type": "joystick"}, "action_type must be 'discrete' or 'continuous', got 'joystick'"),
         ({"render_mode": "human"}, "render_mode must be None or 'rgb_array'"),
         ({"lookahead_mm": -5.0}, r"lookahead_mm must be in \[1.0, 1000.0\]"),
+        ({"decision_clock": "onset"}, "decision_clock must be one of after_train, fixed, got 'onset'"),
         (
             {"reward_weights": {"progress": float("inf")}},
             r"RewardWeights.progress must be in \[-1000000.0, 1000000.0\], got inf",
@@ -204,6 +205,16 @@ def test_bad_actions_raise_clear_errors(action_type, action, message):
     env.reset(seed=0)
     with pytest.raises(ValueError, match=message):
         env.step(action)
+
+
+@pytest.mark.parametrize(("clock", "extra_s"), [("after_train", (0.0, 0.2, 0.4)), ("fixed", (0.0, 0.0, 0.0))])
+def test_the_next_decision_waits_out_the_train_on_the_after_train_clock(clock, extra_s):
+    env = SinePathEnv(t_update=1.5, backend="reduced", decision_clock=clock)
+    env.reset(seed=3)
+    for action, extra in zip((0, 1, 15), extra_s, strict=True):  # none, elytra, right antenna at 40 Hz
+        before = env.task.time_s[0]
+        env.step(action)
+        assert env.task.time_s[0] - before == pytest.approx(1.5 + extra, abs=0.011)
 
 
 def test_continuous_actions_map_to_side_and_frequency():

@@ -96,3 +96,21 @@ def test_the_elytra_gain_is_the_speed_after_onset_minus_before():
     m = trial_metrics(info, Path([[-100.0, 0.0], [100.0, 0.0]]))
     # the 100 ms speed window blurs the jump into both windows by ~1 mm/s
     assert m["elytra_gains_mm_s"] == [pytest.approx(20.0, abs=1.5)]
+
+
+@pytest.mark.parametrize("clock", ["after_train", "fixed"])
+def test_the_decision_clock_sets_the_stimuli_per_decision(clock):
+    from beetle_sim.experiments.calibrate_behaviour import simulate
+    from beetle_sim.experiments.protocol import SweepConfig
+
+    records = simulate(SweepConfig(beetles=2, backend="reduced", decision_clock=clock))
+    wins = [r for r in records if r["success"] and not r["excluded"]]
+    assert len(wins) >= 6
+    per = responses.stimuli_per_decision(wins)
+    for t_update, d in per.items():
+        if not d["n"]:
+            continue
+        if clock == "fixed":  # every P-controller decision stimulates, one per t_update
+            assert d["all"] == pytest.approx(1.0, abs=0.03)
+        else:  # each waits out its train: 0.4 s antenna, 0.2 s elytra
+            assert t_update / (t_update + 0.4) - 0.03 <= d["all"] <= t_update / (t_update + 0.2) + 0.03
