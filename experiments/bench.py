@@ -101,10 +101,12 @@ def _time_batched(env, seconds: float) -> tuple[float, float]:
     simulated = 0.0
     t0 = time.perf_counter()
     while simulated < seconds:
-        before, step = env.task.time_s.copy(), env.task.t_update.copy()
+        before = env.task.time_s.copy()
         _, _, dones, infos = env.step(rng.integers(env.action_space.n, size=env.num_envs))
+        # A step lasts t_update plus its train (the decision clock); an ended trial is reset, so
+        # its time is in its info.
         ended = [infos[e]["navigation_time_s"] - before[e] for e in np.flatnonzero(dones)]
-        simulated += float(step[~dones].sum()) + sum(ended)
+        simulated += float((env.task.time_s - before)[~dones].sum()) + sum(ended)
     return time.perf_counter() - t0, simulated
 
 
