@@ -122,7 +122,8 @@ def test_reward_is_the_sum_of_its_named_terms(env):
 
 
 def test_a_unilateral_run_is_observed_and_penalised_once_at_the_exclusion_limit():
-    env = SinePathEnv(backend="reduced", max_time_s=120.0, reward_weights={"left_floor": 0.0})
+    # Decisions 1 s apart (0.6 s + the 0.4 s train): 21 of them leave the beetle on the floor.
+    env = SinePathEnv(backend="reduced", t_update=0.6, max_time_s=120.0, reward_weights={"left_floor": 0.0})
     obs, _ = env.reset(seed=3)
     run = OBSERVATION[OBS_INDEX["unilateral_run"]][2]
     penalties, counts = [], []
