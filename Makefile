@@ -23,8 +23,10 @@ $(STAMP): pyproject.toml | $(BIN)/python
 # A short replication on the physics (6 beetles x 3 trials: Table S2 beside the paper's, the
 # trajectory figures) and one P-controlled trial's video, in about a minute.
 # The demo's sweep runs in one process, without Ray: for 18 trials Ray's start-up costs more than
-# a second core gains (15.8 s against 17.0 s measured).
+# a second core gains (15.8 s against 17.0 s measured). It starts afresh each time: a sweep
+# folder from an older configuration would be refused, not resumed (the demo is under a minute).
 demo: $(STAMP)
+	rm -rf demo/sweep
 	$(BIN)/beetle-sim sweep --beetles 6 --trials 3 --workers 1 --out demo/sweep
 	$(BIN)/beetle-sim render --controller pcontroller --fps 10 --out demo/trial.mp4
 	@echo "demo: demo/sweep/report.md (Table S2, findings, figures) and demo/trial.mp4."
