@@ -21,6 +21,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from beetle_sim.envs.mocap import MocapParams
 from beetle_sim.envs.sine_path import make_task
 from beetle_sim.envs.task import (
+    DEFAULT_DECISION_CLOCK,
     GOAL_RADIUS_MM,
     LOOKAHEAD_MM,
     MAX_TIME_S,
@@ -52,7 +53,7 @@ class BatchedEnv(VecEnv):
         max_time_s: float = MAX_TIME_S,
         goal_radius_mm: float = GOAL_RADIUS_MM,
         lookahead_mm: float = LOOKAHEAD_MM,
-        decision_clock: str = "after_train",
+        decision_clock: str = DEFAULT_DECISION_CLOCK,
         start_heading_sd_deg: float = 20.0,
         reward_weights: RewardWeights | None = None,
         mocap: MocapParams | None = None,

@@ -16,6 +16,7 @@ from beetle_sim.beetle import Beetle, Beetles, check_backend
 from beetle_sim.envs.mocap import MocapParams
 from beetle_sim.envs.task import (
     CONTINUOUS_DEADZONE,
+    DEFAULT_DECISION_CLOCK,
     DISCRETE_FREQUENCIES_HZ,
     GOAL_RADIUS_MM,
     LOOKAHEAD_MM,
@@ -71,7 +72,7 @@ class SinePathEnv(gym.Env):
         max_time_s: float = MAX_TIME_S,
         goal_radius_mm: float = GOAL_RADIUS_MM,
         lookahead_mm: float = LOOKAHEAD_MM,
-        decision_clock: str = "after_train",
+        decision_clock: str = DEFAULT_DECISION_CLOCK,
         start_heading_sd_deg: float = 20.0,
         population_seed: int = 0,
         population_size: int = 1000,

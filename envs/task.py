@@ -61,6 +61,7 @@ t_update from onset to onset. The paper says only "every t_update" (2.4); Table 
 effort per decision interval, 0.71-0.74 / 0.76-0.80 / 0.81-0.83 at t_update 1.0 / 1.5 / 2.0
 (literature.md), is what a 0.4 s train waited out gives, t / (t + 0.4) = 0.71 / 0.79 / 0.83,
 and the fixed clock gives 1.00 (every decision stimulates)."""
+DEFAULT_DECISION_CLOCK = "after_train"
 
 OBSERVATION: tuple[tuple[str, str, float], ...] = (
     ("x", "mm, floor frame", 600.0),
@@ -131,7 +132,7 @@ class TaskSpec:
     """A path of one's own instead of the sine (it is swapped for the reversed trials)."""
     t_update: float = 1.0
     """Default decision interval (a reset option overrides it per trial)."""
-    decision_clock: str = "after_train"
+    decision_clock: str = DEFAULT_DECISION_CLOCK
     """``DECISION_CLOCKS``: whether a step also lasts the train it delivered."""
     max_time_s: float = MAX_TIME_S
     goal_radius_mm: float = GOAL_RADIUS_MM

@@ -16,7 +16,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from beetle_sim.envs.task import DECISION_CLOCKS, LOOKAHEAD_MM, REST_S, T_UPDATES, TRIALS_PER_BEETLE, UNILATERAL_LIMIT
+from beetle_sim.envs.task import (
+    DECISION_CLOCKS,
+    DEFAULT_DECISION_CLOCK,
+    LOOKAHEAD_MM,
+    REST_S,
+    T_UPDATES,
+    TRIALS_PER_BEETLE,
+    UNILATERAL_LIMIT,
+)
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
 from beetle_sim.walker import window_speed
@@ -47,7 +55,7 @@ class SweepConfig:
     population_seed: int = 0
     fixed_hz: float = 25.0
     lookahead_mm: float = LOOKAHEAD_MM
-    decision_clock: str = "after_train"
+    decision_clock: str = DEFAULT_DECISION_CLOCK
     """When the next decision comes (``beetle_sim.envs.task.DECISION_CLOCKS``)."""
     response_overrides: dict = field(default_factory=dict)
     """ResponseParams fields changed from the profile's model (sensitivity runs)."""

@@ -155,11 +155,11 @@ def report_md(
         "calibration's (`assets/profiles/`). No Table S2 number this profile did not see was tuned: those",
         "below are predictions of the model plus the assumptions listed at the end.",
         "",
-        f"**Decision clock: `{config.get('decision_clock', 'fixed')}`.** "
+        f"**Decision clock: `{config['decision_clock']}`.** "
         + (
             "The next decision comes t_update after the stimulus train ends (the reading of 2.4 that Table S2's "
             "0.71-0.83 stimuli per decision imply; `docs/env.md`)."
-            if config.get("decision_clock", "fixed") == "after_train"
+            if config["decision_clock"] == "after_train"
             else "A decision every t_update from onset to onset (every decision stimulates)."
         ),
         "",
