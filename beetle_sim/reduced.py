@@ -71,8 +71,10 @@ class ReducedBody:
         speed, yaw = np.meshgrid(MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S, indexing="ij")
         forward, turn = drive_map(speed.ravel(), yaw.ravel())
         self.table = self.steady_motion(forward, turn).reshape(*speed.shape, 2)
-        t = self.table  # each cell's four corners together, (S-1, W-1, 4, 2): one gather per lookup
-        self._corners = np.stack([t[:-1, :-1], t[:-1, 1:], t[1:, :-1], t[1:, 1:]], axis=2)
+        t = self.table  # each cell's four corners per motion component, (4, 2, cells): flat gathers
+        corners = np.stack([t[:-1, :-1], t[:-1, 1:], t[1:, :-1], t[1:, 1:]])  # (4, S-1, W-1, 2)
+        self._corners = np.ascontiguousarray(np.moveaxis(corners, -1, 1).reshape(4, 2, -1))
+        self._cells_per_speed = t.shape[1] - 1
         self.dt = float(dt)
         self._keep = math.exp(-(gait or GaitParams()).amplitude_rate * self.dt)
         self._height = (anatomy or Anatomy()).stand_height_mm
@@ -102,15 +104,23 @@ class ReducedBody:
 
     def lookup(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> np.ndarray:
         """(..., 2) steady motion for desired speed and yaw arrays, read bilinearly from the table."""
+        return np.stack(self._lookup_planes(speed_mm_s, yaw_deg_s), axis=-1)
+
+    def _lookup_planes(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``lookup`` as its two components (speed, yaw rate), each shaped as the inputs."""
         s_axis, w_axis = MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S
         s = np.clip(speed_mm_s, s_axis[0], s_axis[-1]) - s_axis[0]
         w = np.clip(yaw_deg_s, w_axis[0], w_axis[-1]) - w_axis[0]
         ds, dw = s_axis[1] - s_axis[0], w_axis[1] - w_axis[0]
         i = np.minimum((s / ds).astype(int), len(s_axis) - 2)
         j = np.minimum((w / dw).astype(int), len(w_axis) - 2)
-        a, b = (s / ds - i)[..., None], (w / dw - j)[..., None]
-        c = self._corners[i, j]
-        return (1 - a) * ((1 - b) * c[..., 0, :] + b * c[..., 1, :]) + a * ((1 - b) * c[..., 2, :] + b * c[..., 3, :])
+        a, b = s / ds - i, w / dw - j
+        not_a, not_b = 1 - a, 1 - b
+        cell = i * self._cells_per_speed + j
+        planes = []
+        for c0, c1, c2, c3 in zip(*self._corners, strict=True):  # per component: the four corners
+            planes.append(not_a * (not_b * c0[cell] + b * c1[cell]) + a * (not_b * c2[cell] + b * c3[cell]))
+        return planes[0], planes[1]
 
     def start_move(self, rows, speed_mm_s, yaw_deg_s, steps):
         """The motion computed at once (numpy, no threads); the call returned gives it."""
@@ -120,13 +130,11 @@ class ReducedBody:
     def _move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
         m, n = speed_mm_s.shape
-        steady = self.lookup(speed_mm_s, yaw_deg_s)
+        steady = np.stack(self._lookup_planes(speed_mm_s, yaw_deg_s))
         keep = self._keep
         # The body follows the drive with the gait's amplitude lag: speed and yaw rate of every
         # row filtered in one call, (2, m, n) along the steps.
-        lagged, _ = lfilter(
-            [1 - keep], [1, -keep], np.moveaxis(steady, -1, 0), axis=2, zi=(keep * self.motion[rows].T)[..., None]
-        )
+        lagged, _ = lfilter([1 - keep], [1, -keep], steady, axis=2, zi=(keep * self.motion[rows].T)[..., None])
         motion = np.moveaxis(lagged, 0, -1)
         heading = self.pose[rows, 2:3] + np.cumsum(np.radians(motion[..., 1]) * self.dt, axis=1)
         x = self.pose[rows, 0:1] + np.cumsum(motion[..., 0] * np.cos(heading) * self.dt, axis=1)

@@ -596,23 +596,24 @@ class ResponseModel:
         self._escaping[k] = False
         self._escape_switch_s[k] = self._calm_bout(k)
 
-    def _until_onset(self, k: int, rate: float, stream: int) -> float:
+    def _until_onset(self, k: int, rate: float, stream: int, fatigue=None) -> float:
         """Time until row ``k``'s next bout of a kind with hazard ``rate`` x its fatigue now
-        (memoryless: redrawn whenever the hazard changes), from random stream ``stream``."""
-        rate *= float(self.fatigue(k))
+        (memoryless: redrawn whenever the hazard changes), from random stream ``stream``
+        (``fatigue``: the row's ``fatigue``, when the caller has it)."""
+        rate *= float(self.fatigue(k) if fatigue is None else fatigue)
         return math.inf if rate <= 0 else float(self._streams[k][stream].exponential(1.0 / rate))
 
     def _lognormal_bout(self, k: int, median_s: float, log_sd: float, stream: int) -> float:
         return float(median_s * math.exp(log_sd * self._streams[k][stream].standard_normal()))
 
-    def _mobile_bout(self, k: int) -> float:
-        return self._until_onset(k, self.freeze_rate[k], 4)
+    def _mobile_bout(self, k: int, fatigue=None) -> float:
+        return self._until_onset(k, self.freeze_rate[k], 4, fatigue)
 
     def _freeze_bout(self, k: int) -> float:
         return self._lognormal_bout(k, self.params.freeze_median_s, self.params.freeze_log_sd, 4)
 
-    def _calm_bout(self, k: int) -> float:
-        return self._until_onset(k, self.params.escape_rate_per_s, 6)
+    def _calm_bout(self, k: int, fatigue=None) -> float:
+        return self._until_onset(k, self.params.escape_rate_per_s, 6, fatigue)
 
     def _escape_bout(self, k: int) -> float:
         return self._lognormal_bout(k, self.params.escape_median_s, ESCAPE_LOG_SD, 6)
@@ -671,10 +672,13 @@ class ResponseModel:
         for k in woken:  # an answered stimulus startles a resting beetle into walking
             self._paused[k] = False
             self._next_switch_s[k] = self.time_s[k] + self._walking_bout(k)
-        for k in rows[~self._frozen[rows]]:  # the session's fatigue moved the freeze hazard
-            self._freeze_switch_s[k] = self.time_s[k] + self._mobile_bout(k)
-        for k in rows[~self._escaping[rows]]:  # and the escape hazard
-            self._escape_switch_s[k] = self.time_s[k] + self._calm_bout(k)
+        fatigue = self.fatigue(rows)
+        for j in np.flatnonzero(~self._frozen[rows]):  # the session's fatigue moved the freeze hazard
+            k = rows[j]
+            self._freeze_switch_s[k] = self.time_s[k] + self._mobile_bout(k, fatigue[j])
+        for j in np.flatnonzero(~self._escaping[rows]):  # and the escape hazard
+            k = rows[j]
+            self._escape_switch_s[k] = self.time_s[k] + self._calm_bout(k, fatigue[j])
         return yaw, speed
 
     def _answered(self, rows: np.ndarray, antenna: np.ndarray) -> np.ndarray:
@@ -726,8 +730,9 @@ class ResponseModel:
     def _ou(streams, noise_sd: float, keep: float, state: np.ndarray, steps: np.ndarray) -> np.ndarray:
         """Exact unit-variance Ornstein-Uhlenbeck steps per row, each continuing from its state."""
         noise = np.zeros((len(steps), int(steps.max())))
-        for j, (rng, n) in enumerate(zip(streams, steps, strict=True)):
-            noise[j, :n] = noise_sd * rng.standard_normal(int(n))
+        for j, (rng, n) in enumerate(zip(streams, steps.tolist(), strict=True)):
+            rng.standard_normal(out=noise[j, :n])
+        noise *= noise_sd
         values, _ = lfilter([1.0], [1.0, -keep], noise, axis=1, zi=(keep * state)[:, None])
         return values
 
@@ -808,22 +813,19 @@ class ResponseModel:
         r = np.arange(m)[:, None]
         live, ev_time, ev_dur = live[r, order], ev_time[r, order], ev_dur[r, order]
         ev_yaw, ev_speed = self._ev_yaw[rows][r, order], self._ev_speed[rows][r, order]
-        e = int(live.sum(axis=1).max(initial=0))
-        if e:
-            on = live[:, :e, None]
-            amp_yaw = np.where(on, ev_yaw[:, :e, None], 0.0)
-            amp_speed = np.where(on, ev_speed[:, :e, None], 0.0)
+        for j in range(int(live.sum(axis=1).max(initial=0))):  # summed oldest first, slot by slot
+            on = np.flatnonzero(live[:, j])  # the rows whose j-th oldest response still acts
+            amp_yaw, amp_speed = ev_yaw[on, j, None], ev_speed[on, j, None]
             elytra = amp_speed != 0.0
-            shape = train_response(  # (m, events, n): every live response at every step at once
-                times[:, None, :] - ev_time[:, :e, None],
+            shape = train_response(  # (rows, n): these responses at every step at once
+                times[on] - ev_time[on, j, None],
                 p.latency_s,
                 np.where(elytra, p.elytra_rise_tau_s, p.rise_tau_s),
-                ev_dur[:, :e, None],
+                ev_dur[on, j, None],
                 np.where(elytra, p.elytra_decay_tau_s, p.decay_tau_s),
             )
-            for j in range(e):  # summed oldest first, one event after the other
-                induced += amp_yaw[:, j] * shape[:, j]
-                speed += amp_speed[:, j] * shape[:, j]
+            induced[on] += amp_yaw * shape
+            speed[on] += amp_speed * shape
         speed += p.turn_run_mm_per_deg * np.abs(induced)
         self.time_s[rows] = times[last]
         self._steps_done[rows] += steps

@@ -54,8 +54,9 @@ class MotionCapture:
         self.loss_fraction = np.zeros(num)
         self._p_lose = np.zeros(num)
         self._lost = np.zeros(num, dtype=bool)
-        # The last width-1 frames (values and whether they had a pose), for the trailing window.
-        self._history = np.zeros((num, self.width - 1, 4))
+        # The last width-1 frames (x, y, sin and cos of the heading; whether each had a pose), for
+        # the trailing window.
+        self._history = np.zeros((num, 4, self.width - 1))
         self._history_valid = np.zeros((num, self.width - 1), dtype=bool)
         self.frames = np.zeros(num, dtype=int)
         self.lost_frames = np.zeros(num, dtype=int)
@@ -91,11 +92,11 @@ class MotionCapture:
         p = self.params
         m, n, _ = true.shape
         draws, noise = np.zeros((m, n)), np.zeros((m, n, 3))
-        sd = np.array([p.position_noise_mm, p.position_noise_mm, math.radians(p.heading_noise_deg)])
-        for j, k in enumerate(rows):
-            rng, count = self._rngs[k], int(frames[j])
-            draws[j, :count] = rng.random(count)
-            noise[j, :count] = rng.standard_normal((count, 3)) * sd
+        for j, (k, count) in enumerate(zip(rows.tolist(), frames.tolist(), strict=True)):
+            rng = self._rngs[k]
+            rng.random(out=draws[j, :count])
+            rng.standard_normal(out=noise[j, :count])
+        noise *= [p.position_noise_mm, p.position_noise_mm, math.radians(p.heading_noise_deg)]
         valid = np.arange(n)[None, :] < frames[:, None]
         lost = marker_loss_chain(self._lost[rows], draws < self._p_lose[rows, None], draws >= self._p_recover, valid)
         self._lost[rows] = lost[np.arange(m), frames - 1]
@@ -106,30 +107,36 @@ class MotionCapture:
         if np.any(first):  # before the first tracked frame: the placement pose
             self.filtered[rows[first]] = true[first, 0]
             self._started[rows] = True
-        heading = true[..., 2] + noise[..., 2]
-        values = np.stack(
-            [true[..., 0] + noise[..., 0], true[..., 1] + noise[..., 1], np.sin(heading), np.cos(heading)], -1
-        )
-        all_values = np.concatenate([self._history[rows], values], axis=1)
-        all_valid = np.concatenate([self._history_valid[rows], ~lost & valid], axis=1)
-        weighted = np.cumsum(np.concatenate([all_values * all_valid[..., None], all_valid[..., None]], axis=-1), axis=1)
-        weighted = np.concatenate([np.zeros((m, 1, 5)), weighted], axis=1)
+        # The trailing window over the last width-1 frames and these, per component (x, y, sin
+        # and cos of the heading, and whether the frame has a pose) along the last axis.
         w = self.width
-        sums = weighted[:, w:] - weighted[:, :-w]  # the window ending at each new frame
-        count = sums[..., 4]
+        tracked = np.concatenate([self._history_valid[rows], ~lost & valid], axis=1)
+        values = np.empty((m, 4, w - 1 + n))
+        values[..., : w - 1] = self._history[rows]
+        heading = true[..., 2] + noise[..., 2]
+        values[:, 0, w - 1 :] = true[..., 0] + noise[..., 0]
+        values[:, 1, w - 1 :] = true[..., 1] + noise[..., 1]
+        values[:, 2, w - 1 :], values[:, 3, w - 1 :] = np.sin(heading), np.cos(heading)
+        weighted = np.empty((m, 5, w - 1 + n))
+        np.multiply(values, tracked[:, None, :], out=weighted[:, :4])
+        weighted[:, 4] = tracked
+        running = np.zeros((m, 5, w + n))
+        np.cumsum(weighted, axis=2, out=running[..., 1:])
+        sums = running[..., w:] - running[..., :-w]  # the window ending at each new frame
+        count = sums[:, 4]
         have = count > 0
-        means = sums[..., :4] / np.where(have, count, 1.0)[..., None]
-        filtered = np.stack([means[..., 0], means[..., 1], np.arctan2(means[..., 2], means[..., 3])], axis=-1)
-        # Hold the last filtered pose through windows without any tracked frame.
-        hold = np.maximum.accumulate(np.where(have, np.arange(n)[None, :], -1), axis=1)
-        r = np.arange(m)[:, None]
-        picked = filtered[r, np.maximum(hold, 0)]
-        out = np.where((hold >= 0)[..., None], picked, self.filtered[rows][:, None, :])
+        means = sums[:, :4] / np.where(have, count, 1.0)[:, None, :]
+        out = np.stack([means[:, 0], means[:, 1], np.arctan2(means[:, 2], means[:, 3])], axis=-1)
+        gaps = np.flatnonzero(~have.all(axis=1))
+        if len(gaps):  # hold the last filtered pose through windows without any tracked frame
+            hold = np.maximum.accumulate(np.where(have[gaps], np.arange(n)[None, :], -1), axis=1)
+            picked = out[gaps[:, None], np.maximum(hold, 0)]
+            out[gaps] = np.where((hold >= 0)[..., None], picked, self.filtered[rows[gaps]][:, None, :])
         self.filtered[rows] = out[np.arange(m), frames - 1]
         if w > 1:
             take = frames[:, None] + np.arange(w - 1)[None, :]
-            self._history[rows] = all_values[r, take]
-            self._history_valid[rows] = all_valid[r, take]
+            self._history[rows] = np.take_along_axis(values, take[:, None, :], axis=2)
+            self._history_valid[rows] = np.take_along_axis(tracked, take, axis=1)
         return out
 
 

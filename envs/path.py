@@ -18,9 +18,15 @@ from beetle_sim.body import Arena
 SINE_AMPLITUDE_MM = 170.0
 SINE_WAVELENGTH_MM = 850.0
 PROJECTION_ROUNDS = (16, 48)
+"""Candidate segments per point in ``Path.project``'s k-d tree rounds before it measures all of them."""
 BRUTE_FORCE_PAIRS = 4096
 """Up to this many point-segment pairs ``Path.project`` measures them all without the tree."""
-"""Candidate segments per point in ``Path.project``'s rounds before it measures all of them."""
+GRID_CELL_MM = 8.0
+"""Side of the cells over the floor whose candidate segments ``Path.project`` keeps."""
+GRID_MARGIN_MM = 50.0
+"""How far past the floor and the path the cells reach; points beyond go to the k-d tree."""
+GRID_MIN_POINTS = 512
+"""From this many points at once ``Path.project`` uses the grid (built once per process, ~0.2 s)."""
 SINE_STEP_MM = 5.0
 """Spacing of the sine's polyline vertices; the chord error is below 0.04 mm (curvature <= 0.0093/mm)."""
 
@@ -98,8 +104,10 @@ class Path:
         midpoints are among a point's nearest (a k-d tree) are measured, in rounds of
         ``PROJECTION_ROUNDS`` candidates; a point whose nearest segment might lie outside them
         (the bound: no segment is nearer than its midpoint's distance less half its length)
-        goes to the next round, and after the last is measured against every segment. On ties
-        the lower segment wins, so the answer is the brute-force one whatever the pruning.
+        goes to the next round, and after the last is measured against every segment. In large
+        batches, points on the floor (``GRID_MARGIN_MM`` around it) skip the tree: their cell of a
+        grid keeps every segment that can be nearest to a point in it (``_CandidateGrid``). On ties the lower
+        segment wins, so the answer is the brute-force one whatever the pruning.
         """
         p = np.asarray(xy_mm, dtype=float)
         flat = p.reshape(-1, 2)
@@ -111,6 +119,8 @@ class Path:
         else:
             best_seg, best_t, best_d2 = np.zeros(n, dtype=int), np.zeros(n), np.zeros(n)
             todo = np.arange(n)
+            if n >= GRID_MIN_POINTS:
+                todo = self._grid.project(flat, self._nearest, best_seg, best_t, best_d2)
         for candidates in PROJECTION_ROUNDS:
             if len(todo) == 0 or candidates >= len(self._seg):
                 break
@@ -135,14 +145,25 @@ class Path:
 
     def _nearest(self, points: np.ndarray, segs: np.ndarray):
         """The nearest of candidate segments (n, c; ascending) of each point: (segment, t, d²)."""
-        start, seg = self._start[segs], self._seg[segs]
-        rel_x, rel_y = points[:, None, 0] - start[..., 0], points[:, None, 1] - start[..., 1]
-        t = np.clip((rel_x * seg[..., 0] + rel_y * seg[..., 1]) / self._seg_len[segs] ** 2, 0.0, 1.0)
-        dx, dy = rel_x - t * seg[..., 0], rel_y - t * seg[..., 1]
+        x0, y0, sx, sy, len2 = self._components
+        seg_x, seg_y = sx[segs], sy[segs]
+        rel_x, rel_y = points[:, None, 0] - x0[segs], points[:, None, 1] - y0[segs]
+        t = np.clip((rel_x * seg_x + rel_y * seg_y) / len2[segs], 0.0, 1.0)
+        dx, dy = rel_x - t * seg_x, rel_y - t * seg_y
         d2 = dx * dx + dy * dy
         best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
         rows = np.arange(len(points))
         return segs[rows, best], t[rows, best], d2[rows, best]
+
+    @functools.cached_property
+    def _components(self) -> tuple[np.ndarray, ...]:
+        """Segment starts (x, y), vectors (x, y) and squared lengths, each contiguous (fast gathers)."""
+        columns = (self._start[:, 0], self._start[:, 1], self._seg[:, 0], self._seg[:, 1], self._seg_len**2)
+        return tuple(np.ascontiguousarray(c) for c in columns)
+
+    @functools.cached_property
+    def _grid(self) -> _CandidateGrid:
+        return _candidate_grid(self.points.tobytes(), len(self.points), self.arena.length_mm, self.arena.width_mm)
 
     @functools.cached_property
     def _tree(self):
@@ -183,3 +204,57 @@ class Path:
         order = np.argsort(arc, kind="stable")
         s, d = arc[order], np.abs(lateral[order])
         return float(np.sum(0.5 * (d[1:] + d[:-1]) * np.diff(s)))
+
+
+class _CandidateGrid:
+    """Square cells over the floor, each with the segments that can be nearest to a point in it.
+
+    For a cell with centre c and half-diagonal h, and a point p in it, |d(p, s) - d(c, s)| <= h
+    for every segment s; so p's nearest segment (and every tie) is among those with
+    d(c, s) <= min over s' of d(c, s') + 2h. A cell's list is ascending and padded with its last
+    entry, so ``Path._nearest`` over its first ``count`` or more entries picks what it would
+    over all segments.
+    """
+
+    def __init__(self, start: np.ndarray, seg: np.ndarray, low: np.ndarray, shape: tuple[int, int]):
+        self.low, self.shape = low, shape
+        nx, ny = shape
+        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+        centres = low + GRID_CELL_MM * (np.stack([ix.ravel(), iy.ravel()], axis=1) + 0.5)
+        band = 2 * (GRID_CELL_MM / math.sqrt(2)) * (1 + 1e-9) + 1e-6
+        rel_x, rel_y = centres[:, None, 0] - start[None, :, 0], centres[:, None, 1] - start[None, :, 1]
+        t = np.clip((rel_x * seg[:, 0] + rel_y * seg[:, 1]) / (seg**2).sum(axis=1), 0.0, 1.0)
+        d = np.hypot(rel_x - t * seg[:, 0], rel_y - t * seg[:, 1])
+        keep = d <= d.min(axis=1, keepdims=True) + band
+        self.count = keep.sum(axis=1)
+        order = np.argsort(~keep, axis=1, kind="stable")[:, : self.count.max()]  # kept ones first, ascending
+        last = order[np.arange(len(order)), self.count - 1]
+        self.candidates = np.where(np.arange(order.shape[1]) < self.count[:, None], order, last[:, None])
+
+    def project(self, points: np.ndarray, nearest, best_seg, best_t, best_d2) -> np.ndarray:
+        """Fill the nearest segment, t and d² of the points inside the grid (``nearest``: the
+        path's measure over candidates); return the indices of the points outside it."""
+        cell = np.floor((points - self.low) / GRID_CELL_MM).astype(np.int64)
+        nx, ny = self.shape
+        inside = (cell[:, 0] >= 0) & (cell[:, 0] < nx) & (cell[:, 1] >= 0) & (cell[:, 1] < ny)
+        where = np.flatnonzero(inside)
+        flat = cell[where, 0] * ny + cell[where, 1]
+        count = self.count[flat]
+        width = 1 << np.ceil(np.log2(np.maximum(count, 1))).astype(int)  # buckets of padded widths
+        for w in np.unique(width):
+            pick = width == w
+            rows = where[pick]
+            k, t, d2 = nearest(points[rows], self.candidates[flat[pick], : min(int(w), self.candidates.shape[1])])
+            best_seg[rows], best_t[rows], best_d2[rows] = k, t, d2
+        return np.flatnonzero(~inside)
+
+
+@functools.lru_cache(maxsize=16)
+def _candidate_grid(points: bytes, n: int, length_mm: float, width_mm: float) -> _CandidateGrid:
+    """The grid of a path's vertices (as bytes) over a floor, built once per process."""
+    vertices = np.frombuffer(points).reshape(n, 2)
+    half = np.array([length_mm, width_mm]) / 2
+    low = np.minimum(-half, vertices.min(axis=0)) - GRID_MARGIN_MM
+    high = np.maximum(half, vertices.max(axis=0)) + GRID_MARGIN_MM
+    shape = tuple(int(v) for v in np.ceil((high - low) / GRID_CELL_MM))
+    return _CandidateGrid(vertices[:-1], np.diff(vertices, axis=0), low, shape)

@@ -548,22 +548,19 @@ class SinePathTask:
         truncated = outcome == 2
         self.done[rows] = terminated | truncated
 
-        lost = self.mocap.lost_frame_fraction(rows)
+        # The infos' numbers as Python scalars, converted once for all rows.
+        lost = self.mocap.lost_frame_fraction(rows).tolist()
+        poses, drives = true[last].tolist(), motion.drive.tolist()
+        columns = [v.tolist() for v in terms.values()]
+        term_values = [dict(zip(terms, values, strict=True)) for values in zip(*columns, strict=True)]
+        flags = unstable.tolist()
         infos = []
         for j, k in enumerate(rows):
-            e = int(end[j])
             if self.record:
+                e = int(end[j])
                 self.true[k].append(np.c_[times[j, :e], true[j, :e]])
                 self.filtered[k].append(np.c_[times[j, :e], filtered[j, :e]])
-            info = self._info(
-                k,
-                tuple(float(v) for v in true[j, e - 1]),
-                tuple(float(v) for v in motion.drive[j]),
-                records[j],
-                {name: float(v[j]) for name, v in terms.items()},
-                bool(unstable[j]),
-                float(lost[j]),
-            )
+            info = self._info(k, tuple(poses[j]), tuple(drives[j]), records[j], term_values[j], flags[j], lost[j])
             if self.done[k]:
                 info.update(self.episode_summary(k, OUTCOMES[outcome[j]]))
             infos.append(info)

@@ -33,6 +33,25 @@ def test_the_pruned_projection_equals_the_brute_force_one_everywhere(path):
         np.testing.assert_allclose(np.abs(lateral), dist_ref, atol=1e-9)
 
 
+@pytest.mark.parametrize("path", [Path.sine(), Path.sine().reversed(), Path([[-500, -250], [0, 200], [500, -250]])])
+def test_a_points_projection_is_the_same_bits_whatever_batch_it_comes_in(path):
+    """Large batches go through the candidate grid, middling ones the k-d tree, a few points
+    brute force: each point's arc, offset and tangent must not depend on which."""
+    rng = np.random.default_rng(1)
+    near = path.point_at(rng.uniform(0, path.length_mm, 3000)) + rng.normal(0, 20, (3000, 2))
+    floor = rng.uniform([-650, -350], [650, 350], (3000, 2))
+    beyond = rng.uniform(-2000, 2000, (200, 2))  # mostly outside the grid: the tree's fallback
+    points = rng.permutation(np.concatenate([near, floor, beyond, path.points]))
+    together = path.project(points)
+    chunked = [path.project(c) for c in np.array_split(points, 80)]
+    singles = [path.project(points[i : i + 1]) for i in range(600)]
+    in_chunks = [np.concatenate(parts) for parts in zip(*chunked, strict=True)]
+    alone = [np.concatenate(parts) for parts in zip(*singles, strict=True)]
+    for mine, chunked, single in zip(together, in_chunks, alone, strict=True):
+        np.testing.assert_array_equal(mine, chunked)
+        np.testing.assert_array_equal(mine[:600], single)
+
+
 def _compare(batched, singles, steps: int, actions, atol: float = 0.0) -> dict:
     """Step a K-env shell and K ProtocolEnvs with the same actions; every observation, reward,
     reward term and info the two share must agree. Returns counts of what was compared."""
