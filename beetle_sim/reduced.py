@@ -104,10 +104,10 @@ class ReducedBody:
 
     def lookup(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> np.ndarray:
         """(..., 2) steady motion for desired speed and yaw arrays, read bilinearly from the table."""
-        return np.stack(self._lookup_planes(speed_mm_s, yaw_deg_s), axis=-1)
+        return np.moveaxis(self._lookup_planes(speed_mm_s, yaw_deg_s), 0, -1)
 
-    def _lookup_planes(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``lookup`` as its two components (speed, yaw rate), each shaped as the inputs."""
+    def _lookup_planes(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> np.ndarray:
+        """``lookup`` as (2, ...): speed and yaw rate, each shaped as the inputs."""
         s_axis, w_axis = MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S
         s = np.clip(speed_mm_s, s_axis[0], s_axis[-1]) - s_axis[0]
         w = np.clip(yaw_deg_s, w_axis[0], w_axis[-1]) - w_axis[0]
@@ -115,12 +115,9 @@ class ReducedBody:
         i = np.minimum((s / ds).astype(int), len(s_axis) - 2)
         j = np.minimum((w / dw).astype(int), len(w_axis) - 2)
         a, b = s / ds - i, w / dw - j
-        not_a, not_b = 1 - a, 1 - b
-        cell = i * self._cells_per_speed + j
-        planes = []
-        for c0, c1, c2, c3 in zip(*self._corners, strict=True):  # per component: the four corners
-            planes.append(not_a * (not_b * c0[cell] + b * c1[cell]) + a * (not_b * c2[cell] + b * c3[cell]))
-        return planes[0], planes[1]
+        not_b = 1 - b
+        c = self._corners[:, :, i * self._cells_per_speed + j]  # (4 corners, 2 components, ...)
+        return (1 - a) * (not_b * c[0] + b * c[1]) + a * (not_b * c[2] + b * c[3])
 
     def start_move(self, rows, speed_mm_s, yaw_deg_s, steps):
         """The motion computed at once (numpy, no threads); the call returned gives it."""
@@ -130,7 +127,7 @@ class ReducedBody:
     def _move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
         m, n = speed_mm_s.shape
-        steady = np.stack(self._lookup_planes(speed_mm_s, yaw_deg_s))
+        steady = self._lookup_planes(speed_mm_s, yaw_deg_s)
         keep = self._keep
         # The body follows the drive with the gait's amplitude lag: speed and yaw rate of every
         # row filtered in one call, (2, m, n) along the steps.

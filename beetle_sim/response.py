@@ -813,19 +813,22 @@ class ResponseModel:
         r = np.arange(m)[:, None]
         live, ev_time, ev_dur = live[r, order], ev_time[r, order], ev_dur[r, order]
         ev_yaw, ev_speed = self._ev_yaw[rows][r, order], self._ev_speed[rows][r, order]
-        for j in range(int(live.sum(axis=1).max(initial=0))):  # summed oldest first, slot by slot
-            on = np.flatnonzero(live[:, j])  # the rows whose j-th oldest response still acts
-            amp_yaw, amp_speed = ev_yaw[on, j, None], ev_speed[on, j, None]
-            elytra = amp_speed != 0.0
-            shape = train_response(  # (rows, n): these responses at every step at once
-                times[on] - ev_time[on, j, None],
-                p.latency_s,
-                np.where(elytra, p.elytra_rise_tau_s, p.rise_tau_s),
-                ev_dur[on, j, None],
-                np.where(elytra, p.elytra_decay_tau_s, p.decay_tau_s),
-            )
-            induced[on] += amp_yaw * shape
-            speed[on] += amp_speed * shape
+        # The live responses only, slot by slot (each slot's rows in order), shaped in one call:
+        # (live responses, n), every one at every step.
+        slots, on = np.nonzero(live.T)
+        amp_yaw, amp_speed = ev_yaw[on, slots, None], ev_speed[on, slots, None]
+        elytra = amp_speed != 0.0
+        shape = train_response(
+            times[on] - ev_time[on, slots, None],
+            p.latency_s,
+            np.where(elytra, p.elytra_rise_tau_s, p.rise_tau_s),
+            ev_dur[on, slots, None],
+            np.where(elytra, p.elytra_decay_tau_s, p.decay_tau_s),
+        )
+        bounds = np.searchsorted(slots, np.arange(int(slots.max(initial=-1)) + 2))
+        for a, b in itertools.pairwise(bounds.tolist()):  # summed oldest first, slot by slot
+            induced[on[a:b]] += amp_yaw[a:b] * shape[a:b]
+            speed[on[a:b]] += amp_speed[a:b] * shape[a:b]
         speed += p.turn_run_mm_per_deg * np.abs(induced)
         self.time_s[rows] = times[last]
         self._steps_done[rows] += steps

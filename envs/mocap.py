@@ -133,7 +133,10 @@ class MotionCapture:
             picked = out[gaps[:, None], np.maximum(hold, 0)]
             out[gaps] = np.where((hold >= 0)[..., None], picked, self.filtered[rows[gaps]][:, None, :])
         self.filtered[rows] = out[np.arange(m), frames - 1]
-        if w > 1:
+        if w > 1 and np.all(frames == frames[0]):  # the usual case: every row's last frames at once
+            self._history[rows] = values[..., frames[0] : frames[0] + w - 1]
+            self._history_valid[rows] = tracked[:, frames[0] : frames[0] + w - 1]
+        elif w > 1:
             take = frames[:, None] + np.arange(w - 1)[None, :]
             self._history[rows] = np.take_along_axis(values, take[:, None, :], axis=2)
             self._history_valid[rows] = np.take_along_axis(tracked, take, axis=1)

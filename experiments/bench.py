@@ -16,6 +16,7 @@ under the same random actions, beside two bare multi-threaded ``mujoco.rollout``
 and controls) replayed, and ``bare_batched``, K bodies under the constant bench drive; the ratios
 are to the single physics env above (``physics_batched_vs_env``) and to those ceilings.
 Last, ``ray_scaling``: a batch of physics trials on an embedded Ray instance, 2 CPUs against 1.
+``--decision-clock`` sets the envs' clock (a step lasts t_update, or t_update plus its train).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from beetle_sim.envs.task import DECISION_CLOCKS, DEFAULT_DECISION_CLOCK
 from beetle_sim.gait import Drive
 from beetle_sim.walker import Walker
 
@@ -45,6 +47,12 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per case and repeat")
     p.add_argument("--repeats", type=int, default=3, help="repeats per case; the median is reported")
     p.add_argument("--cpu", type=int, default=None, help="core to pin to (default: the first allowed)")
+    p.add_argument(
+        "--decision-clock",
+        choices=DECISION_CLOCKS,
+        default=DEFAULT_DECISION_CLOCK,
+        help=f"the envs' decision clock (see `sweep --help`); default {DEFAULT_DECISION_CLOCK}",
+    )
     p.set_defaults(run=run)
 
 
@@ -141,14 +149,20 @@ def _time_replay(model, chunks: list, threads: int) -> float:
         return time.perf_counter() - t0
 
 
-def run_batched_physics(seconds: float, repeats: int) -> dict:
+def run_batched_physics(seconds: float, repeats: int, decision_clock: str = DEFAULT_DECISION_CLOCK) -> dict:
     """The batched physics env on every allowed core, beside bare multi-threaded rollouts: of the
     very chunks the env stepped (``bare_replay``: the same K bodies under the same controls, the
     env's own ceiling) and of K bodies under the constant bench drive (``bare_batched``)."""
     from beetle_sim.envs.batched import BatchedPhysicsEnv
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    env = BatchedPhysicsEnv(num_envs=PHYSICS_BATCH, t_updates=(1.0,), population_seed=0, action_type="discrete")
+    env = BatchedPhysicsEnv(
+        num_envs=PHYSICS_BATCH,
+        t_updates=(1.0,),
+        population_seed=0,
+        action_type="discrete",
+        decision_clock=decision_clock,
+    )
     walker = Walker(num_bodies=PHYSICS_BATCH)
     n = round(seconds / walker.dt)
     starts, controls = [], []
@@ -222,7 +236,7 @@ def run_ray_scaling(repeats: int) -> dict:
     }
 
 
-def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
+def run_bench(seconds: float = 10.0, repeats: int = 3, decision_clock: str = DEFAULT_DECISION_CLOCK) -> dict:
     """The benchmark itself; returns real-time factors and per-step times."""
     from beetle_sim.envs.batched import BatchedReducedEnv
     from beetle_sim.envs.sine_path import SinePathEnv
@@ -234,11 +248,14 @@ def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
     mujoco.mj_getState(walker.model, walker.data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     control = walker.controls(np.full(n, BENCH_DRIVE.forward), np.full(n, BENCH_DRIVE.turn))
     _time_walk(walker, min(seconds, 1.0))  # warm caches and allocations before timing
-    env = SinePathEnv(t_update=1.0, action_type="discrete")  # seeded random actions of the 16
+    clock = {"decision_clock": decision_clock}
+    env = SinePathEnv(t_update=1.0, action_type="discrete", **clock)  # seeded random actions of the 16
     _time_env(env, 2.0)
-    reduced = SinePathEnv(t_update=1.0, backend="reduced", action_type="discrete")
+    reduced = SinePathEnv(t_update=1.0, backend="reduced", action_type="discrete", **clock)
     _time_env(reduced, 2.0)
-    batched = BatchedReducedEnv(num_envs=BATCH_ENVS, t_updates=(1.0,), population_seed=0, action_type="discrete")
+    batched = BatchedReducedEnv(
+        num_envs=BATCH_ENVS, t_updates=(1.0,), population_seed=0, action_type="discrete", **clock
+    )
     _time_batched(batched, 2.0 * BATCH_ENVS)
 
     bare, walk, env_rtf, env_sps, reduced_rtf, single_rtf = [], [], [], [], [], []
@@ -269,6 +286,7 @@ def run_bench(seconds: float = 10.0, repeats: int = 3) -> dict:
         "bare_step_us": 1e6 * bare_s / n,
         "walk_step_us": 1e6 * walk_s / n,
         "timestep_s": walker.dt,
+        "decision_clock": decision_clock,
         "seconds": seconds,
         "repeats": repeats,
     }
@@ -281,14 +299,17 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--repeats must be in [1, 100], got {args.repeats}")
     allowed = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
     cpu = pin_to_one_core(args.cpu)
-    result = run_bench(args.seconds, args.repeats)
+    result = run_bench(args.seconds, args.repeats, args.decision_clock)
     if allowed is not None:
         os.sched_setaffinity(0, allowed)  # the batched physics runs on every core
-    result.update(run_batched_physics(args.seconds, args.repeats))
+    result.update(run_batched_physics(args.seconds, args.repeats, args.decision_clock))
     result.update(run_ray_scaling(args.repeats))
     result["physics_batched_vs_env"] = result["physics_batched_rtf"] / result["env_rtf"]
     result.update({"cpu": cpu, "machine": platform.processor() or platform.machine(), "mujoco": mujoco.__version__})
-    print(f"bench: {args.seconds:g} simulated s per case, median of {args.repeats}, one core (cpu {cpu})")
+    print(
+        f"bench: {args.seconds:g} simulated s per case, median of {args.repeats}, one core (cpu {cpu}), "
+        f"decision clock {args.decision_clock}"
+    )
     print(f"{'case':<8}{'sim s / wall s':>16}{'us / step':>12}")
     print(f"{'bare':<8}{result['bare_rtf']:>16.1f}{result['bare_step_us']:>12.1f}")
     print(f"{'walk':<8}{result['walk_rtf']:>16.1f}{result['walk_step_us']:>12.1f}")

@@ -50,6 +50,15 @@ def test_bench_reports_real_time_factors(capsys):
     assert result["physics_batched_rtf"] > 0 and result["bare_batched_rtf"] > 0
 
 
+def test_bench_runs_on_either_decision_clock(capsys):
+    from beetle_sim.experiments.bench import run_bench
+
+    assert run_bench(0.2, 1, "fixed")["decision_clock"] == "fixed"
+    with pytest.raises(SystemExit) as err:
+        main(["bench", "--decision-clock", "sideways"])
+    assert err.value.code == 2 and "invalid choice: 'sideways'" in capsys.readouterr().err
+
+
 def test_build_assets_writes_the_exports(tmp_path, capsys):
     main(["build-assets", "--out", str(tmp_path), "--json"])
     result = _last_json(capsys.readouterr().out)

@@ -2,7 +2,9 @@
 # The default sweep of this checkout beside the same sweep at an older commit, back to back on
 # this machine, ROUNDS times; prints wall times and checks the tables agree.
 # Usage: tools/sweep_vs.sh COMMIT [ROUNDS] [SWEEP ARGS...]   (from the repository root, after
-# `make test` built .venv). Both runs get the same SWEEP ARGS.
+# `make test` built .venv). Both runs get the same SWEEP ARGS; NEW_ARGS (an environment variable)
+# adds arguments to this checkout's run only, e.g. NEW_ARGS="--decision-clock fixed" to compare
+# with a commit from before that option.
 set -euo pipefail
 COMMIT=$1
 ROUNDS=${2:-2}
@@ -25,7 +27,8 @@ run() {  # name, PYTHONPATH, out, args...
   printf '%s: %.1f s\n' "$name" "$(echo "$end - $start" | bc)"
 }
 for round in $(seq "$ROUNDS"); do
-  run "this checkout, round $round" "" "$WORK/new$round" "$@"
+  # shellcheck disable=SC2086
+  run "this checkout, round $round" "" "$WORK/new$round" "$@" ${NEW_ARGS:-}
   run "$COMMIT, round $round" "$WORK/base" "$WORK/base$round" "$@"
   cmp "$WORK/new$round/table_s2.csv" "$WORK/base$round/table_s2.csv" && echo "round $round: table_s2.csv identical"
 done
