@@ -28,6 +28,7 @@ import inspect
 import os
 import socket
 import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -110,6 +111,7 @@ class Executor:
         self.local = workers == 1 and self.address is None
         self._owns_ray = False
         self._guard = None
+        self._stopping: threading.Thread | None = None
 
     def __enter__(self) -> Executor:
         return self
@@ -120,6 +122,8 @@ class Executor:
     def _ray(self):
         import ray
 
+        if self._stopping is not None:
+            raise RuntimeError("this executor was released: no more work can run on it")
         if not ray.is_initialized():
             options = {"include_dashboard": False, "logging_level": "ERROR", "log_to_driver": False}
             if self.address is not None:
@@ -190,7 +194,20 @@ class Executor:
                 ray.cancel(g, force=True)
             raise
 
+    def release(self) -> None:
+        """No more work will run: the embedded Ray instance starts shutting down now, in the
+        background (its processes take ~1.3 s to stop), while this thread goes on, e.g. writing
+        the outputs; ``close`` waits for it. A joined cluster is left at ``close``."""
+        if self._owns_ray and self._stopping is None:
+            import ray
+
+            self._stopping = threading.Thread(target=ray.shutdown, name="ray-shutdown")
+            self._stopping.start()
+
     def close(self) -> None:
+        if self._stopping is not None:
+            self._stopping.join()
+            self._owns_ray = False
         if self._owns_ray:
             import ray
 

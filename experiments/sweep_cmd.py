@@ -69,6 +69,8 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
 
 def _run(args: argparse.Namespace, config: SweepConfig, variants: list, ex) -> dict:
     records, info = one_sweep(config, args.out, ex)
+    if not variants:
+        ex.release()  # the simulation is over: Ray stops while the outputs are written
     result = write_sweep_outputs(records, config, args.out, info)
     print(
         f"{info['trials']} trials: this run took {info['wall_s']:.0f} s for {info['trials_run']} of them on "
@@ -83,10 +85,12 @@ def _run(args: argparse.Namespace, config: SweepConfig, variants: list, ex) -> d
     result.update({**info, "config": config.to_dict()})
 
     sensitivity = []
-    for name, value in variants:
+    for i, (name, value) in enumerate(variants):
         varied = replace(config, response_overrides={name: value})
         sub_out = args.out / "vary" / f"{name}={value:g}"
         sub_records, sub_info = one_sweep(varied, sub_out, ex)
+        if i == len(variants) - 1:
+            ex.release()
         sub = write_sweep_outputs(sub_records, varied, sub_out, sub_info)
         sensitivity.append({"param": name, "value": value, **sub})
     if sensitivity:

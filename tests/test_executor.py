@@ -20,6 +20,17 @@ def test_units_give_their_items_and_their_errors_as_raised(workers):
             list(ex.stream(math.sqrt, [4.0, -1.0]))
 
 
+def test_a_released_executor_stops_ray_in_the_background_and_takes_no_more_work():
+    import ray
+
+    with Executor(2) as ex:
+        assert list(ex.stream(math.sqrt, [16.0])) == [(0, 4.0)]
+        ex.release()
+        with pytest.raises(RuntimeError, match="this executor was released"):
+            list(ex.stream(math.sqrt, [1.0]))
+    assert not ray.is_initialized()
+
+
 def test_bad_workers_are_refused_by_name():
     with pytest.raises(ValueError, match="--workers must be a positive integer, got 0"):
         Executor(0)
