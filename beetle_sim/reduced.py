@@ -103,11 +103,8 @@ class ReducedBody:
         return out
 
     def lookup(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> np.ndarray:
-        """(..., 2) steady motion for desired speed and yaw arrays, read bilinearly from the table."""
-        return np.moveaxis(self._lookup_planes(speed_mm_s, yaw_deg_s), 0, -1)
-
-    def _lookup_planes(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> np.ndarray:
-        """``lookup`` as (2, ...): speed and yaw rate, each shaped as the inputs."""
+        """(2, ...) steady speed (mm/s) and yaw rate (deg/s) for desired speed and yaw arrays,
+        each shaped as the inputs, read bilinearly from the table."""
         s_axis, w_axis = MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S
         s = np.clip(speed_mm_s, s_axis[0], s_axis[-1]) - s_axis[0]
         w = np.clip(yaw_deg_s, w_axis[0], w_axis[-1]) - w_axis[0]
@@ -127,7 +124,7 @@ class ReducedBody:
     def _move(self, rows, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray, steps: np.ndarray) -> BodyMotion:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
         m, n = speed_mm_s.shape
-        steady = self._lookup_planes(speed_mm_s, yaw_deg_s)
+        steady = self.lookup(speed_mm_s, yaw_deg_s)
         keep = self._keep
         # The body follows the drive with the gait's amplitude lag: speed and yaw rate of every
         # row filtered in one call, (2, m, n) along the steps.

@@ -105,9 +105,9 @@ class Path:
         ``PROJECTION_ROUNDS`` candidates; a point whose nearest segment might lie outside them
         (the bound: no segment is nearer than its midpoint's distance less half its length)
         goes to the next round, and after the last is measured against every segment. In large
-        batches, points on the floor (``GRID_MARGIN_MM`` around it) skip the tree: their cell of a
-        grid keeps every segment that can be nearest to a point in it (``_CandidateGrid``). On ties the lower
-        segment wins, so the answer is the brute-force one whatever the pruning.
+        batches, points on the floor (``GRID_MARGIN_MM`` around it) skip the tree: their cell of
+        a grid keeps every segment that can be nearest to a point in it (``_CandidateGrid``). On
+        ties the lower segment wins, so the answer is the brute-force one whatever the pruning.
         """
         p = np.asarray(xy_mm, dtype=float)
         flat = p.reshape(-1, 2)
@@ -145,15 +145,20 @@ class Path:
 
     def _nearest(self, points: np.ndarray, segs: np.ndarray):
         """The nearest of candidate segments (n, c; ascending) of each point: (segment, t, d²)."""
+        t, d2 = self._measure(points, segs)
+        best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
+        rows = np.arange(len(points))
+        return segs[rows, best], t[rows, best], d2[rows, best]
+
+    def _measure(self, points: np.ndarray, segs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each point (n) against its candidate segments (n, c, or 1, c for the same ones for
+        all): where along each its nearest point lies (t in [0, 1]) and the squared distance."""
         x0, y0, sx, sy, len2 = self._components
         seg_x, seg_y = sx[segs], sy[segs]
         rel_x, rel_y = points[:, None, 0] - x0[segs], points[:, None, 1] - y0[segs]
         t = np.clip((rel_x * seg_x + rel_y * seg_y) / len2[segs], 0.0, 1.0)
         dx, dy = rel_x - t * seg_x, rel_y - t * seg_y
-        d2 = dx * dx + dy * dy
-        best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
-        rows = np.arange(len(points))
-        return segs[rows, best], t[rows, best], d2[rows, best]
+        return t, dx * dx + dy * dy
 
     @functools.cached_property
     def _components(self) -> tuple[np.ndarray, ...]:
@@ -163,7 +168,7 @@ class Path:
 
     @functools.cached_property
     def _grid(self) -> _CandidateGrid:
-        return _candidate_grid(self.points.tobytes(), len(self.points), self.arena.length_mm, self.arena.width_mm)
+        return _candidate_grid(self.points.tobytes(), len(self.points), self.arena)
 
     @functools.cached_property
     def _tree(self):
@@ -216,15 +221,13 @@ class _CandidateGrid:
     over all segments.
     """
 
-    def __init__(self, start: np.ndarray, seg: np.ndarray, low: np.ndarray, shape: tuple[int, int]):
+    def __init__(self, path: Path, low: np.ndarray, shape: tuple[int, int]):
         self.low, self.shape = low, shape
         nx, ny = shape
         ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
         centres = low + GRID_CELL_MM * (np.stack([ix.ravel(), iy.ravel()], axis=1) + 0.5)
         band = 2 * (GRID_CELL_MM / math.sqrt(2)) * (1 + 1e-9) + 1e-6
-        rel_x, rel_y = centres[:, None, 0] - start[None, :, 0], centres[:, None, 1] - start[None, :, 1]
-        t = np.clip((rel_x * seg[:, 0] + rel_y * seg[:, 1]) / (seg**2).sum(axis=1), 0.0, 1.0)
-        d = np.hypot(rel_x - t * seg[:, 0], rel_y - t * seg[:, 1])
+        d = np.sqrt(path._measure(centres, np.arange(len(path._seg))[None, :])[1])  # every segment
         keep = d <= d.min(axis=1, keepdims=True) + band
         self.count = keep.sum(axis=1)
         order = np.argsort(~keep, axis=1, kind="stable")[:, : self.count.max()]  # kept ones first, ascending
@@ -250,11 +253,11 @@ class _CandidateGrid:
 
 
 @functools.lru_cache(maxsize=16)
-def _candidate_grid(points: bytes, n: int, length_mm: float, width_mm: float) -> _CandidateGrid:
-    """The grid of a path's vertices (as bytes) over a floor, built once per process."""
-    vertices = np.frombuffer(points).reshape(n, 2)
-    half = np.array([length_mm, width_mm]) / 2
-    low = np.minimum(-half, vertices.min(axis=0)) - GRID_MARGIN_MM
-    high = np.maximum(half, vertices.max(axis=0)) + GRID_MARGIN_MM
+def _candidate_grid(points: bytes, n: int, arena: Arena) -> _CandidateGrid:
+    """The grid of a path (its vertices as bytes) on a floor, built once per process."""
+    path = Path(np.frombuffer(points).reshape(n, 2), arena)
+    half = np.array([arena.length_mm, arena.width_mm]) / 2
+    low = np.minimum(-half, path.points.min(axis=0)) - GRID_MARGIN_MM
+    high = np.maximum(half, path.points.max(axis=0)) + GRID_MARGIN_MM
     shape = tuple(int(v) for v in np.ceil((high - low) / GRID_CELL_MM))
-    return _CandidateGrid(vertices[:-1], np.diff(vertices, axis=0), low, shape)
+    return _CandidateGrid(path, low, shape)

@@ -9,15 +9,8 @@ set -euo pipefail
 COMMIT=$1
 ROUNDS=${2:-2}
 shift $(($# < 2 ? $# : 2))
-ROOT=$(pwd)
-PY=$ROOT/.venv/bin/python
-WORK=$(mktemp -d)
-trap 'git -C "$ROOT" worktree remove --force "$WORK/old" >/dev/null 2>&1 || true; rm -rf "$WORK"' EXIT
-git -C "$ROOT" worktree add --detach "$WORK/old" "$COMMIT" >/dev/null 2>&1
-# The old code as an import tree (the package-dir mapping of pyproject.toml, by hand).
-mkdir -p "$WORK/base"
-cp -r "$WORK/old/beetle_sim" "$WORK/base/"
-for d in envs controllers experiments assets; do cp -r "$WORK/old/$d" "$WORK/base/beetle_sim/$d"; done
+# shellcheck source=tools/old_tree.sh
+source "$(dirname "$0")/old_tree.sh"
 run() {  # name, PYTHONPATH, out, args...
   local name=$1 path=$2 out=$3 start end
   shift 3
