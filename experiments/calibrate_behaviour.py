@@ -411,6 +411,7 @@ def run(args: argparse.Namespace) -> dict:
     if args.install:
         (assets_dir() / "profiles" / "calibrated.json").write_text(json.dumps(profile, indent=1) + "\n")
     result = {
+        "reachability": reachability(bank, targets),
         "bank_draws": len(bank),
         "bank_wall_s": bank_s,
         "wall_s": time.perf_counter() - started,
@@ -429,6 +430,44 @@ def run(args: argparse.Namespace) -> dict:
     )
     print(f"wrote {args.out}/calibrated.json, loro_table_s2.csv, report.md, posterior_pairs.png")
     return result
+
+
+UNILATERAL_BAND = (15.0, 45.0)
+"""Issue 12's band for the unilateral exclusions (the paper's 30 of 228, 2.5)."""
+SUCCESS_CI_HIGH_PCT = 77.8
+"""The upper end of the paper's 95 % interval for its success over analysed trials (71 %, 2.5)."""
+
+
+def _mean_of(stats: dict, suffix: str) -> float:
+    """Mean size of the finite statistics named ``*suffix`` (sizes: the left turns are negative)."""
+    values = [abs(v) for k, v in stats.items() if k.endswith(suffix) and v is not None and math.isfinite(v)]
+    return float(np.mean(values)) if values else math.nan
+
+
+def reachability(bank: list[dict], targets: list[dict]) -> dict:
+    """Whether the bank's simulator reaches the data's combination at all: the draws whose
+    unilateral exclusions fall in the band, how many of those also succeed no more than the
+    paper's interval allows (mean over the nine cells), how many succeed that little while
+    turning at least 90 % of the paper's top-bin turn (Table S1 in the navigations, 33-40 Hz,
+    both antennae), and how those two move together across the draws."""
+    paper = {t["name"]: t["value"] for t in targets}
+    paper_success, paper_top = _mean_of(paper, "/success"), _mean_of(paper, "/33-40/mean")
+    success = np.array([_mean_of(r["stats"], "/success") for r in bank])
+    top = np.array([_mean_of(r["stats"], "/33-40/mean") for r in bank])
+    excluded = np.array([r["stats"].get("exclusions/unilateral", math.nan) for r in bank], dtype=float)
+    in_band = (excluded >= UNILATERAL_BAND[0]) & (excluded <= UNILATERAL_BAND[1])
+    low_success = success <= SUCCESS_CI_HIGH_PCT
+    both = np.isfinite(success) & np.isfinite(top)
+    r = float(np.corrcoef(success[both], top[both])[0, 1]) if both.sum() > 2 else math.nan
+    return {
+        "draws": len(bank),
+        "unilateral_in_band": int(in_band.sum()),
+        "and_success_at_most_ci_high": int((in_band & low_success).sum()),
+        "draws_with_paper_top_bin_and_success": int((low_success & (top >= 0.9 * paper_top)).sum()),
+        "success_top_bin_correlation": r,
+        "paper_success_pct": paper_success,
+        "paper_top_bin_deg": paper_top,
+    }
 
 
 def report_md(result: dict, targets: list[dict]) -> str:
@@ -483,4 +522,20 @@ def report_md(result: dict, targets: list[dict]) -> str:
     ]
     for c in result["posterior_predictive"]:
         lines.append(f"| {c['name']} | {c['paper']:.3g} | {c['mean']:.3g} | {c['low']:.3g}-{c['high']:.3g} |")
+    if "reachability" in result:
+        r = result["reachability"]
+        low, high = UNILATERAL_BAND
+        lines += [
+            "",
+            "## Can the simulator reach the data? (the bank's draws)",
+            "",
+            f"- unilateral exclusions in {low:.0f}-{high:.0f} (paper 30): **{r['unilateral_in_band']}** of "
+            f"{r['draws']} draws; of those, mean cell success at most {SUCCESS_CI_HIGH_PCT} % (the paper's "
+            f"{r['paper_success_pct']:.0f} %): **{r['and_success_at_most_ci_high']}**",
+            f"- draws with that success and a top-bin turn (33-40 Hz, both antennae) of at least 90 % of the "
+            f"paper's {r['paper_top_bin_deg']:.1f}°: **{r['draws_with_paper_top_bin_and_success']}**",
+            f"- correlation across the draws between mean cell success and the top-bin turn: "
+            f"**{r['success_top_bin_correlation']:.2f}** (the failures come from stimuli the beetle does not answer, "
+            "which the controller answers with its highest frequencies)",
+        ]
     return "\n".join(lines) + "\n"

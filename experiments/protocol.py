@@ -132,19 +132,23 @@ def design(config: SweepConfig) -> list[TrialSpec]:
     return specs
 
 
-def longest_unilateral_run(stimuli: list[dict]) -> int:
-    """Most consecutive stimuli that all went to the same antenna."""
-    best = run = 0
-    side = None
+def unilateral_run_positions(stimuli: list[dict]) -> list[int]:
+    """Each stimulus's place in the run of consecutive stimuli on one antenna it belongs to
+    (1: it starts one); 0 for an elytra stimulus, which ends any run."""
+    positions, run, side = [], 0, None
     for s in stimuli:
-        if s["kind"] == "antenna" and s["side"] == side:
-            run += 1
-        elif s["kind"] == "antenna":
-            side, run = s["side"], 1
+        if s["kind"] == "antenna":
+            run = run + 1 if s["side"] == side else 1
+            side = s["side"]
         else:
             side, run = None, 0
-        best = max(best, run)
-    return best
+        positions.append(run)
+    return positions
+
+
+def longest_unilateral_run(stimuli: list[dict]) -> int:
+    """Most consecutive stimuli that all went to the same antenna."""
+    return max(unilateral_run_positions(stimuli), default=0)
 
 
 def trial_metrics(info: dict, path) -> dict:
@@ -173,7 +177,8 @@ def trial_metrics(info: dict, path) -> dict:
     if len(onsets):
         fine = window_speed(t, xy[:, 0], xy[:, 1])
         gains = [float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()) for i0 in onsets]
-    run = longest_unilateral_run(stimuli)
+    positions = unilateral_run_positions(stimuli)
+    run = max(positions, default=0)
     lost = float(info["lost_frame_fraction"])
     exclusion = "unilateral" if run >= UNILATERAL_LIMIT else ("marker_loss" if lost > MARKER_LOSS_LIMIT else "")
     thin = traj[:: max(1, round(0.1 / dt))]
@@ -190,6 +195,9 @@ def trial_metrics(info: dict, path) -> dict:
         "frequencies_hz": [s["frequency_hz"] for s in stimuli if s["kind"] == "antenna"],
         "turning_angles_deg": np.round(angles, 3).tolist(),
         "turn_sides": [s["side"] for s in stimuli if s["kind"] == "antenna"][: len(angles)],
+        "turn_run_positions": [p for s, p in zip(stimuli, positions, strict=True) if s["kind"] == "antenna"][
+            : len(angles)
+        ],
         "elytra_stimuli": sum(s["kind"] == "elytra" for s in stimuli),
         "elytra_gains_mm_s": np.round(gains, 3).tolist(),
         "longest_unilateral_run": run,

@@ -12,7 +12,11 @@ the calibration) measures the simulated beetle the same way:
 - ``session_attenuation``: Fig. S5A (failures, trials 1-4 against 9-12) and S5B (turning angle
   per bin, the same groups; pooled Welch t-test);
 - ``stimuli_per_decision``: control effort over the decisions a successful trial took, per
-  t_update, all stimuli and antenna stimuli apart.
+  t_update, all stimuli and antenna stimuli apart;
+- ``turning_by_run_position``: where Table S1's grading goes in the navigations: the turning
+  angle per bin for a run's first stimulus, its second, and its later ones (the controller calls
+  for the same antenna again when the beetle has not turned), and in the analysed trials that
+  reached the destination against those that failed.
 """
 
 from __future__ import annotations
@@ -135,6 +139,54 @@ def stimuli_per_decision(records: list[dict]) -> dict[float, dict]:
     return out
 
 
+RUN_GROUPS = (("first of a run", 1, 1), ("second", 2, 2), ("third or later", 3, 10**9))
+"""A stimulus's place in its run of consecutive stimuli on one antenna (``protocol``)."""
+SMALL_TURN_DEG = 5.0
+"""A turn under 5° in the stimulated direction counts as small (literature.md: Table S1's spread,
+taken as normal, already holds 4-14 % of them)."""
+
+
+def _group_row(label: str, turns: list[float]) -> dict:
+    a = np.asarray(turns, dtype=float)
+    return {
+        "group": label,
+        "n": len(a),
+        "mean_deg": float(a.mean()) if len(a) else math.nan,
+        "small_pct": float(100.0 * np.mean(a < SMALL_TURN_DEG)) if len(a) else math.nan,
+    }
+
+
+def turning_by_run_position(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict]:
+    """Per frequency bin, over the analysed navigations of ``kp``: the turning angle in the
+    stimulated direction (positive: the turn the antenna should give), untrimmed, by the
+    stimulus's place in its one-sided run and by how the trial ended (records without run
+    positions, from before they were recorded, give no rows)."""
+    chosen = [r for r in records if r["kp"] == kp and not r["excluded"] and "turn_run_positions" in r]
+    samples = []  # (bin, turn in the stimulated direction, run position, trial reached)
+    for r in chosen:
+        n = len(r["turning_angles_deg"])
+        for side, f, a, pos in zip(
+            r["turn_sides"][:n],
+            r["frequencies_hz"][:n],
+            r["turning_angles_deg"],
+            r["turn_run_positions"][:n],
+            strict=True,
+        ):
+            samples.append((frequency_bin(f), -a if side == "left" else a, pos, r["success"]))
+    if not samples:
+        return []
+    rows = []
+    for k, (low, high) in enumerate(FREQUENCY_BINS_HZ):
+        in_bin = [s for s in samples if s[0] == k]
+        groups = [_group_row(label, [s[1] for s in in_bin if lo <= s[2] <= hi]) for label, lo, hi in RUN_GROUPS]
+        groups += [
+            _group_row("trial reached", [s[1] for s in in_bin if s[3]]),
+            _group_row("trial failed", [s[1] for s in in_bin if not s[3]]),
+        ]
+        rows.append({"freq_low_hz": low, "freq_high_hz": high, "groups": groups})
+    return rows
+
+
 def summary(records: list[dict]) -> dict:
     """Everything above, JSON-ready, for a sweep's ``summary.json`` and report."""
     rows = navigation_table_s1(records)
@@ -144,6 +196,7 @@ def summary(records: list[dict]) -> dict:
         "elytra_gain_kp_0.5": elytra_gain(records),
         "session_attenuation": session_attenuation(records),
         "stimuli_per_decision": {str(k): v for k, v in stimuli_per_decision(records).items()},
+        "turning_by_run_position": turning_by_run_position(records),
         "timeouts": sum(r["outcome"] == "timeout" for r in records),
         "failures": sum(not r["success"] for r in records),
     }
@@ -188,4 +241,23 @@ def summary_md(s: dict) -> str:
             f"{low:.2f}-{high:.2f} (Table S2) |"
         )
     lines.append(f"| failures that are time-outs | {s['timeouts']} of {s['failures']} | not reported |")
+    by_run = s.get("turning_by_run_position") or []
+    if by_run:
+        labels = [g["group"] for g in by_run[0]["groups"]]
+        lines += [
+            "",
+            "Where the grading goes: turning angle in the stimulated direction (both antennae, untrimmed) by the",
+            "stimulus's place in its run of consecutive stimuli on one antenna, and by how the analysed trial",
+            f"ended; mean (n, % under {SMALL_TURN_DEG:.0f}°). The controller calls for the same antenna again, at a",
+            "higher frequency, when the beetle has not turned, so a beetle that does not answer fills the",
+            "high bins; the paper's Table S1 pools all of them.",
+            "",
+            "| bin (Hz) | " + " | ".join(labels) + " |",
+            "|---|" + "---|" * len(labels),
+        ]
+        for row in by_run:
+            cells = [
+                "-" if not g["n"] else f"{g['mean_deg']:.1f}° ({g['n']}, {g['small_pct']:.0f} %)" for g in row["groups"]
+            ]
+            lines.append(f"| {row['freq_low_hz']}-{row['freq_high_hz']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

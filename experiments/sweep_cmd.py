@@ -1,4 +1,5 @@
-"""``beetle-sim sweep``: the replication experiment, Table S2 and figures (``--vary``: sensitivity)."""
+"""``beetle-sim sweep``: the replication experiment, Table S2 and figures (``--set``: response
+parameters changed together for the whole run; ``--vary``: sensitivity, one change per rerun)."""
 
 from __future__ import annotations
 
@@ -34,6 +35,14 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_backend(p)
     add_profile(p)
     p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="PARAM=V",
+        help="change a response parameter from the profile's value for this sweep (repeat to change several "
+        "together; the report marks them varied)",
+    )
+    p.add_argument(
         "--vary",
         action="append",
         default=[],
@@ -44,12 +53,27 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.set_defaults(run=run_sweep_cmd)
 
 
+def parse_set(items: list[str]) -> dict[str, float]:
+    """``--set PARAM=V`` items as overrides (one value each; a parameter set once)."""
+    out = {}
+    for name, values in parse_vary(items, "--set"):
+        if len(values) != 1 or name in out:
+            raise ValueError(f"--set takes one value per parameter, once each: got {name}={values} (use --vary)")
+        out[name] = values[0]
+    return out
+
+
 def run_sweep_cmd(args: argparse.Namespace) -> dict:
-    # Every --vary value is checked before any sweep runs or any file is written.
+    # Every --set and --vary value is checked before any sweep runs or any file is written.
+    overrides = parse_set(args.set)
+    try:
+        load_response_params(profile=args.profile, **overrides)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"--set {' '.join(args.set)}: {err}") from None
     variants = [(name, value) for name, values in parse_vary(args.vary) for value in values]
     for name, value in variants:
         try:
-            load_response_params(profile=args.profile, **{name: value})
+            load_response_params(profile=args.profile, **{**overrides, name: value})
         except (TypeError, ValueError) as err:
             raise ValueError(f"--vary {name}={value:g}: {err}") from None
     config = SweepConfig(
@@ -62,6 +86,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         backend=args.backend,
         profile=args.profile,
         decision_clock=args.decision_clock,
+        response_overrides=overrides,
     )
     with executor(args) as ex:
         return _run(args, config, variants, ex)
@@ -86,7 +111,7 @@ def _run(args: argparse.Namespace, config: SweepConfig, variants: list, ex) -> d
 
     sensitivity = []
     for i, (name, value) in enumerate(variants):
-        varied = replace(config, response_overrides={name: value})
+        varied = replace(config, response_overrides={**config.response_overrides, name: value})
         sub_out = args.out / "vary" / f"{name}={value:g}"
         sub_records, sub_info = one_sweep(varied, sub_out, ex)
         if i == len(variants) - 1:

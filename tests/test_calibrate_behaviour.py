@@ -103,3 +103,27 @@ def test_the_paper_predicts_itself_and_a_far_prediction_scores_nothing():
         for r in paper
     ]
     assert set(cb.loro_scores(far).values()) == {0, 9}
+
+
+def test_reachability_counts_the_draws_that_reach_the_data_combination():
+    targets = [
+        {"name": "s2/1/0.5/success", "value": 70.0, "source": "test"},
+        {"name": "s1/left/33-40/mean", "value": -27.0, "source": "test"},
+        {"name": "s1/right/33-40/mean", "value": 29.0, "source": "test"},
+    ]
+
+    def row(success, left, right, unilateral):
+        stats = {"s2/1/0.5/success": success, "s1/left/33-40/mean": left, "s1/right/33-40/mean": right}
+        return {"stats": {**stats, "exclusions/unilateral": unilateral}}
+
+    bank = [
+        row(95.0, -30.0, 30.0, 20),
+        row(70.0, -10.0, 12.0, 30),
+        row(72.0, -26.0, 27.0, 80),
+        row(60.0, None, 5.0, 50),
+    ]
+    r = cb.reachability(bank, targets)
+    assert r["draws"] == 4 and r["paper_success_pct"] == 70.0 and r["paper_top_bin_deg"] == 28.0
+    assert r["unilateral_in_band"] == 2 and r["and_success_at_most_ci_high"] == 1
+    assert r["draws_with_paper_top_bin_and_success"] == 1  # the third: 26.5° >= 0.9 x 28°, success 72 %
+    assert r["success_top_bin_correlation"] > 0.5

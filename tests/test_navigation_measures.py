@@ -114,3 +114,23 @@ def test_the_decision_clock_sets_the_stimuli_per_decision(clock):
             assert d["all"] == pytest.approx(1.0, abs=0.03)
         else:  # each waits out its train: 0.4 s antenna, 0.2 s elytra
             assert t_update / (t_update + 0.4) - 0.03 <= d["all"] <= t_update / (t_update + 0.2) + 0.03
+
+
+def test_turns_are_split_by_run_position_and_outcome_in_the_stimulated_direction():
+    # left antenna: the stimulated turn is negative; 12 Hz and 36 Hz fall in the first and last bins
+    won = _record(
+        sides=["left", "left", "left", "right"],
+        freqs=[36, 36, 36, 12],
+        angles=[-30.0, -20.0, -2.0, 10.0],
+        turn_run_positions=[1, 2, 3, 1],
+    )
+    lost = _record(success=False, sides=["left"], freqs=[36], angles=[4.0], turn_run_positions=[5])
+    old = _record(sides=["left"], freqs=[36], angles=[-90.0])  # recorded before run positions: skipped
+    rows = responses.turning_by_run_position([won, lost, old])
+    top = {g["group"]: g for g in rows[3]["groups"]}
+    assert top["first of a run"]["mean_deg"] == 30.0 and top["second"]["mean_deg"] == 20.0
+    assert top["third or later"]["n"] == 2 and top["third or later"]["mean_deg"] == pytest.approx(-1.0)
+    assert top["third or later"]["small_pct"] == 100.0
+    assert top["trial reached"]["n"] == 3 and top["trial failed"]["mean_deg"] == -4.0
+    assert {g["group"]: g["mean_deg"] for g in rows[0]["groups"]}["first of a run"] == 10.0
+    assert responses.turning_by_run_position([old]) == []

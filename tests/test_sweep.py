@@ -13,7 +13,14 @@ import pytest
 from beetle_sim.envs import Path
 from beetle_sim.experiments.analysis import outcome_counts
 from beetle_sim.experiments.cli import main
-from beetle_sim.experiments.protocol import PAIRS, SweepConfig, TrialBatch, design, longest_unilateral_run
+from beetle_sim.experiments.protocol import (
+    PAIRS,
+    SweepConfig,
+    TrialBatch,
+    design,
+    longest_unilateral_run,
+    unilateral_run_positions,
+)
 from beetle_sim.experiments.sweep import exclusive, read_records, record_file, run_sweep
 from beetle_sim.model_files import assets_dir
 
@@ -39,6 +46,7 @@ def test_longest_unilateral_run_is_broken_by_other_stimuli():
     assert longest_unilateral_run([left] * 4 + [right] + [left] * 2) == 4
     assert longest_unilateral_run([left] * 3 + [elytra] + [left] * 3) == 3
     assert longest_unilateral_run([]) == 0
+    assert unilateral_run_positions([left, left, right, elytra, right, right, left]) == [1, 2, 1, 0, 1, 2, 1]
 
 
 def test_outcome_counts_split_each_ending_by_exclusion():
@@ -305,12 +313,30 @@ def test_a_bad_line_mid_file_is_refused_not_dropped_with_what_follows(tmp_path, 
     assert path.read_text().count("\n") == 2  # nothing rewritten
 
 
+def test_set_changes_parameters_together_and_vary_adds_to_them(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    sets = ["--set", "escape_rate_per_s=0", "--set", "freeze_wake_probability=0"]
+    main([*TINY, "--profile", "calibrated", *sets, "--vary", "rest_activity=0.1", "--out", str(out), "--json"])
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["config"]["response_overrides"] == {"escape_rate_per_s": 0.0, "freeze_wake_probability": 0.0}
+    report = (out / "report.md").read_text()
+    assert (
+        "| `escape_rate_per_s` | 0.0 (varied) |" in report and "| `freeze_wake_probability` | 0.0 (varied) |" in report
+    )
+    sub = json.loads((out / "vary" / "rest_activity=0.1" / "sweep.json").read_text())["config"]
+    assert sub["response_overrides"] == {"escape_rate_per_s": 0.0, "freeze_wake_probability": 0.0, "rest_activity": 0.1}
+
+
 def test_a_refused_sweep_leaves_no_folder_behind(tmp_path, capsys):
     out = tmp_path / "sweep"
     err = _refusal(capsys, [*TINY, "--vary", "wander_yaw_sd_deg_s=8,-5", "--out", str(out)])
     assert "--vary wander_yaw_sd_deg_s=-5" in err and "[0.0, 200.0]" in err
     assert not out.exists()
     _refusal(capsys, [*TINY, "--vary", "no_such_param=1", "--out", str(out)])
+    assert not out.exists()
+    err = _refusal(capsys, [*TINY, "--set", "freeze_wake_probability=1.5", "--out", str(out)])
+    assert "freeze_wake_probability" in err and "1.5" in err and "[0.0, 1.0]" in err
+    assert "one value per parameter" in _refusal(capsys, [*TINY, "--set", "rest_activity=0.1,0.2", "--out", str(out)])
     assert not out.exists()
     (tmp_path / "a_file").write_text("")
     assert "is a file" in _refusal(capsys, [*TINY, "--out", str(tmp_path / "a_file")])
