@@ -119,7 +119,8 @@ def _run(args: argparse.Namespace, config: SweepConfig, variants: list, ex) -> d
         sub = write_sweep_outputs(sub_records, varied, sub_out, sub_info)
         sensitivity.append({"param": name, "value": value, **sub})
     if sensitivity:
-        base = {"param": "(fitted model)", "value": "", **result}
+        label = "(fitted model, with --set)" if config.response_overrides else "(fitted model)"
+        base = {"param": label, "value": "", **result}
         (args.out / "sensitivity.md").write_text(report.sensitivity_md([base, *sensitivity]))
         print(f"wrote {args.out}/sensitivity.md")
         keep = ("param", "value", "overall_success_pct", "findings", "exclusions", "outcomes")

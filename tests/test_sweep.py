@@ -323,6 +323,7 @@ def test_set_changes_parameters_together_and_vary_adds_to_them(tmp_path, capsys)
     assert (
         "| `escape_rate_per_s` | 0.0 (varied) |" in report and "| `freeze_wake_probability` | 0.0 (varied) |" in report
     )
+    assert "| (fitted model, with --set) |" in (out / "sensitivity.md").read_text()
     sub = json.loads((out / "vary" / "rest_activity=0.1" / "sweep.json").read_text())["config"]
     assert sub["response_overrides"] == {"escape_rate_per_s": 0.0, "freeze_wake_probability": 0.0, "rest_activity": 0.1}
 
