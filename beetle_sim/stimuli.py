@@ -20,6 +20,12 @@ class Side(StrEnum):
     RIGHT = "right"
 
 
+def turn_sign(side: Side | str) -> float:
+    """+1 for a left (counter-clockwise) turn: the right antenna's stimulus turns the beetle to the
+    left (3.1); -1 for the left antenna's."""
+    return 1.0 if Side(side) is Side.RIGHT else -1.0
+
+
 ANTENNA_FREQUENCY_RANGE_HZ = (10.0, 40.0)
 """The controller's adjustment range, over which turning is graded (2.3, Fig. 1E)."""
 
@@ -70,8 +76,8 @@ class AntennaStimulus:
 
     @property
     def turn_sign(self) -> float:
-        """+1 for a left (counter-clockwise) turn: the right antenna's stimulus (3.1)."""
-        return 1.0 if self.side is Side.RIGHT else -1.0
+        """The sign of the turn this stimulus gives (``turn_sign``)."""
+        return turn_sign(self.side)
 
     @property
     def electrode_sites(self) -> tuple[str, str]:

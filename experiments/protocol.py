@@ -146,11 +146,6 @@ def unilateral_run_positions(stimuli: list[dict]) -> list[int]:
     return positions
 
 
-def longest_unilateral_run(stimuli: list[dict]) -> int:
-    """Most consecutive stimuli that all went to the same antenna."""
-    return max(unilateral_run_positions(stimuli), default=0)
-
-
 def trial_metrics(info: dict, path) -> dict:
     """The per-trial measures of 2.5 and 3.3, from the filtered (motion-capture) trajectory."""
     traj = info["trajectory"]  # (n, 4): time, x, y, heading at 100 Hz
@@ -178,7 +173,7 @@ def trial_metrics(info: dict, path) -> dict:
         fine = window_speed(t, xy[:, 0], xy[:, 1])
         gains = [float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()) for i0 in onsets]
     positions = unilateral_run_positions(stimuli)
-    run = max(positions, default=0)
+    run = max(positions, default=0)  # the longest run on one antenna
     lost = float(info["lost_frame_fraction"])
     exclusion = "unilateral" if run >= UNILATERAL_LIMIT else ("marker_loss" if lost > MARKER_LOSS_LIMIT else "")
     thin = traj[:: max(1, round(0.1 / dt))]

@@ -29,6 +29,7 @@ from scipy import stats
 from beetle_sim.characterization import FREQUENCY_BINS_HZ, frequency_bin, table_s1_rows, trimmed_stats
 from beetle_sim.experiments.protocol import T_UPDATES
 from beetle_sim.reference import load_table_s1
+from beetle_sim.stimuli import turn_sign
 
 OUTLIER_SD = 2.7
 """Table S1's outlier rule (2.5)."""
@@ -46,14 +47,16 @@ PAPER_STIMULI_PER_DECISION = {1.0: (0.71, 0.74), 1.5: (0.76, 0.80), 2.0: (0.81, 
 """Table S2: control effort / (navigation time / t_update), successful trials (literature.md)."""
 
 
-def _antenna_samples(records: list[dict]) -> tuple[list[str], list[float], list[float]]:
-    sides, freqs, angles = [], [], []
+def _antenna_samples(records: list[dict], *extra: str) -> list[list]:
+    """Sides, frequencies and turning angles of the measured antenna stimuli, pooled over
+    ``records``, then each ``extra`` per-stimulus record field alike."""
+    columns = [[] for _ in range(3 + len(extra))]
     for r in records:
         n = len(r["turning_angles_deg"])
-        sides += r["turn_sides"][:n]
-        freqs += r["frequencies_hz"][:n]
-        angles += r["turning_angles_deg"]
-    return sides, freqs, angles
+        fields = (r["turn_sides"], r["frequencies_hz"], r["turning_angles_deg"], *(r[f] for f in extra))
+        for column, values in zip(columns, fields, strict=True):
+            column += values[:n]
+    return columns
 
 
 def navigation_table_s1(records: list[dict], kp: float = TABLE_S1_KP, analysed_only: bool = True) -> list[dict]:
@@ -141,12 +144,13 @@ def stimuli_per_decision(records: list[dict]) -> dict[float, dict]:
 
 RUN_GROUPS = (("first of a run", 1, 1), ("second", 2, 2), ("third or later", 3, 10**9))
 """A stimulus's place in its run of consecutive stimuli on one antenna (``protocol``)."""
+OUTCOME_GROUPS = (("trial reached", True), ("trial failed", False))
 SMALL_TURN_DEG = 5.0
 """A turn under 5° in the stimulated direction counts as small (literature.md: Table S1's spread,
 taken as normal, already holds 4-14 % of them)."""
 
 
-def _group_row(label: str, turns: list[float]) -> dict:
+def _group_row(label: str, turns) -> dict:
     a = np.asarray(turns, dtype=float)
     return {
         "group": label,
@@ -162,27 +166,23 @@ def turning_by_run_position(records: list[dict], kp: float = TABLE_S1_KP) -> lis
     stimulus's place in its one-sided run and by how the trial ended (records without run
     positions, from before they were recorded, give no rows)."""
     chosen = [r for r in records if r["kp"] == kp and not r["excluded"] and "turn_run_positions" in r]
-    samples = []  # (bin, turn in the stimulated direction, run position, trial reached)
-    for r in chosen:
-        n = len(r["turning_angles_deg"])
-        for side, f, a, pos in zip(
-            r["turn_sides"][:n],
-            r["frequencies_hz"][:n],
-            r["turning_angles_deg"],
-            r["turn_run_positions"][:n],
-            strict=True,
-        ):
-            samples.append((frequency_bin(f), -a if side == "left" else a, pos, r["success"]))
-    if not samples:
+
+    def stimulated(group):  # (bin, turn in the stimulated direction, run position) per stimulus
+        sides, freqs, angles, positions = _antenna_samples(group, "turn_run_positions")
+        turns = [turn_sign(side) * a for side, a in zip(sides, angles, strict=True)]
+        return np.array([frequency_bin(f) for f in freqs], dtype=int), np.array(turns), np.array(positions, dtype=int)
+
+    bins, turns, positions = stimulated(chosen)
+    if not len(turns):
         return []
+    ends = [(label, stimulated([r for r in chosen if r["success"] == won])) for label, won in OUTCOME_GROUPS]
     rows = []
     for k, (low, high) in enumerate(FREQUENCY_BINS_HZ):
-        in_bin = [s for s in samples if s[0] == k]
-        groups = [_group_row(label, [s[1] for s in in_bin if lo <= s[2] <= hi]) for label, lo, hi in RUN_GROUPS]
-        groups += [
-            _group_row("trial reached", [s[1] for s in in_bin if s[3]]),
-            _group_row("trial failed", [s[1] for s in in_bin if not s[3]]),
+        groups = [
+            _group_row(label, turns[(bins == k) & (positions >= lo) & (positions <= hi)])
+            for label, lo, hi in RUN_GROUPS
         ]
+        groups += [_group_row(label, t[b == k]) for label, (b, t, _) in ends]
         rows.append({"freq_low_hz": low, "freq_high_hz": high, "groups": groups})
     return rows
 

@@ -69,7 +69,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
     try:
         load_response_params(profile=args.profile, **overrides)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"--set {' '.join(args.set)}: {err}") from None
+        raise ValueError(f"{' '.join(f'--set {item}' for item in args.set)}: {err}") from None
     variants = [(name, value) for name, values in parse_vary(args.vary) for value in values]
     for name, value in variants:
         try:

@@ -18,7 +18,6 @@ from beetle_sim.experiments.protocol import (
     SweepConfig,
     TrialBatch,
     design,
-    longest_unilateral_run,
     unilateral_run_positions,
 )
 from beetle_sim.experiments.sweep import exclusive, read_records, record_file, run_sweep
@@ -39,13 +38,13 @@ def test_design_balances_pairs_and_alternates_direction():
     assert design(SweepConfig(seed=1)) != specs
 
 
-def test_longest_unilateral_run_is_broken_by_other_stimuli():
+def test_a_unilateral_run_is_broken_by_other_stimuli():
     left = {"kind": "antenna", "side": "left"}
     right = {"kind": "antenna", "side": "right"}
     elytra = {"kind": "elytra", "side": ""}
-    assert longest_unilateral_run([left] * 4 + [right] + [left] * 2) == 4
-    assert longest_unilateral_run([left] * 3 + [elytra] + [left] * 3) == 3
-    assert longest_unilateral_run([]) == 0
+    assert max(unilateral_run_positions([left] * 4 + [right] + [left] * 2)) == 4
+    assert max(unilateral_run_positions([left] * 3 + [elytra] + [left] * 3)) == 3
+    assert unilateral_run_positions([]) == []
     assert unilateral_run_positions([left, left, right, elytra, right, right, left]) == [1, 2, 1, 0, 1, 2, 1]
 
 
