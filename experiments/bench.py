@@ -32,6 +32,7 @@ import numpy as np
 from mujoco import rollout
 
 from beetle_sim.envs.task import DECISION_CLOCKS, DEFAULT_DECISION_CLOCK
+from beetle_sim.experiments.options import bounded_int
 from beetle_sim.gait import Drive
 from beetle_sim.walker import Walker
 
@@ -47,6 +48,12 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per case and repeat")
     p.add_argument("--repeats", type=int, default=3, help="repeats per case; the median is reported")
     p.add_argument("--cpu", type=int, default=None, help="core to pin to (default: the first allowed)")
+    p.add_argument(
+        "--ray-beetles",
+        type=bounded_int(2, 1000),
+        default=RAY_BEETLES,
+        help=f"physics trials in ray_scaling's batch (default {RAY_BEETLES})",
+    )
     p.add_argument(
         "--decision-clock",
         choices=DECISION_CLOCKS,
@@ -207,8 +214,8 @@ def _time_units(ex, units: list, cpus: int) -> float:
     return time.perf_counter() - started
 
 
-def run_ray_scaling(repeats: int) -> dict:
-    """The same batch of physics trials (``RAY_BEETLES`` beetles, one trial each) on an embedded
+def run_ray_scaling(repeats: int, beetles: int = RAY_BEETLES) -> dict:
+    """The same batch of physics trials (``beetles`` beetles, one trial each) on an embedded
     Ray instance of two CPUs: as the sweep runs it (one chunk whose bodies step on 2 cores against
     1) and as two single-core tasks of half the beetles each against one task of all of them.
     Ray's start-up and the workers' imports are outside the timing (a warm-up run first)."""
@@ -216,7 +223,7 @@ def run_ray_scaling(repeats: int) -> dict:
     from beetle_sim.experiments.protocol import SweepConfig, design
     from beetle_sim.experiments.sweep import split
 
-    config = SweepConfig(beetles=RAY_BEETLES, trials=1)
+    config = SweepConfig(beetles=beetles, trials=1)
     work = [([spec], None) for spec in design(config)]
     halves = split(work, 2)
     with Executor(2) as ex:
@@ -232,7 +239,7 @@ def run_ray_scaling(repeats: int) -> dict:
         "ray_scaling": one_s / statistics.median(threads),
         "ray_scaling_tasks": one_s / statistics.median(tasks),
         "ray_one_worker_s": one_s,
-        "ray_beetles": RAY_BEETLES,
+        "ray_beetles": beetles,
     }
 
 
@@ -303,7 +310,7 @@ def run(args: argparse.Namespace) -> dict:
     if allowed is not None:
         os.sched_setaffinity(0, allowed)  # the batched physics runs on every core
     result.update(run_batched_physics(args.seconds, args.repeats, args.decision_clock))
-    result.update(run_ray_scaling(args.repeats))
+    result.update(run_ray_scaling(args.repeats, args.ray_beetles))
     result["physics_batched_vs_env"] = result["physics_batched_rtf"] / result["env_rtf"]
     result.update({"cpu": cpu, "machine": platform.processor() or platform.machine(), "mujoco": mujoco.__version__})
     print(
@@ -332,7 +339,7 @@ def run(args: argparse.Namespace) -> dict:
         f"under the constant bench drive, {result['bare_batched_rtf']:.1f})"
     )
     print(
-        f"ray     {result['ray_scaling']:.2f}x  ({RAY_BEETLES} physics trials on 2 Ray CPUs against 1, "
+        f"ray     {result['ray_scaling']:.2f}x  ({result['ray_beetles']} physics trials on 2 Ray CPUs against 1, "
         f"{result['ray_one_worker_s']:.1f} s on one, the bodies stepped by threads as the sweep does; "
         f"as two single-core tasks: {result['ray_scaling_tasks']:.2f}x)"
     )

@@ -42,8 +42,9 @@ def test_walk_rejects_out_of_range_drive(tmp_path, capsys):
 
 
 def test_bench_reports_real_time_factors(capsys):
-    main(["bench", "--seconds", "0.5", "--repeats", "1", "--json"])
+    main(["bench", "--seconds", "0.5", "--repeats", "1", "--ray-beetles", "2", "--json"])
     result = _last_json(capsys.readouterr().out)
+    assert result["ray_beetles"] == 2 and result["ray_scaling"] > 0 and result["ray_scaling_tasks"] > 0
     assert result["bare_rtf"] > 0 and result["walk_rtf"] > 0 and result["env_rtf"] > 0
     assert result["env_steps_per_s"] > 0 and result["reduced_env_rtf"] > 0 and result["reduced_single_env_rtf"] > 0
     assert 0 < result["walk_vs_bare"] < 1.2  # the CPG costs time on top of bare stepping
