@@ -1,5 +1,9 @@
 """Named beetle models: which response parameters a beetle is built with, and what data they saw.
 
+A profile's values are ``ResponseParams`` fields (the beetle) or ``MocapParams`` fields (how its
+motion capture failed: ``mislabel_fraction``); ``split_overrides`` sorts a flat dict of them, so a
+sweep's ``--set``, a calibration draw and a profile name either kind the same way.
+
 - ``s1``: the response model fitted to Table S1 and the response figures (``beetle-sim fit``),
   with the issue-12 mechanisms off: a beetle that walks steadily and always answers.
 - ``prior``: ``s1`` plus the stop-and-go, immobility and failing-response mechanisms at the
@@ -30,6 +34,8 @@ class Profile:
     name: str
     overrides: dict
     """ResponseParams values on top of the fit."""
+    capture: dict
+    """MocapParams values on top of its defaults."""
     saw: tuple[str, ...]
     """The data the profile's numbers were fitted to."""
 
@@ -39,24 +45,50 @@ class Profile:
 
 def load_profile(name: str = DEFAULT_PROFILE) -> Profile:
     """The profile ``name`` (one of ``PROFILES``), read from ``assets/profiles/``."""
-    from beetle_sim.response import ResponseParams
-
     if name not in PROFILES:
         raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {name!r}")
     if name == "s1":
-        return Profile("s1", {}, S1_SAW)
+        return Profile("s1", {}, {}, S1_SAW)
     path = assets_dir() / "profiles" / f"{name}.json"
     if not path.is_file():
         hint = " (written by the behaviour calibration, not built yet)" if name == "calibrated" else ""
         raise FileNotFoundError(f"profile {name!r}: {str(path)!r} not found{hint}")
     try:
         data = json.loads(path.read_text())
-        overrides = {key: float(entry["value"]) for key, entry in data["params"].items()}
+        values = {key: float(entry["value"]) for key, entry in data["params"].items()}
         saw = tuple(str(s) for s in data["saw"])
     except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as err:
         raise ValueError(f"{str(path)!r} is not a beetle-sim profile (params.*.value, saw): {err!r}") from err
-    known = {f.name for f in fields(ResponseParams)}
-    unknown = sorted(set(overrides) - known)
+    try:
+        overrides, capture = split_overrides(values)
+    except ValueError as err:
+        raise ValueError(f"{str(path)!r}: {err}") from None
+    return Profile(name, overrides, capture, saw)
+
+
+def split_overrides(values: dict) -> tuple[dict, dict]:
+    """A flat dict of model parameters as (ResponseParams fields, MocapParams fields); a name
+    that is neither is refused, naming both sets' fields."""
+    from beetle_sim.envs.mocap import MocapParams
+    from beetle_sim.response import ResponseParams
+
+    response_names = {f.name for f in fields(ResponseParams)}
+    capture_names = {f.name for f in fields(MocapParams)}
+    unknown = sorted(set(values) - response_names - capture_names)
     if unknown:
-        raise ValueError(f"{str(path)!r}: unknown ResponseParams fields {unknown}")
-    return Profile(name, overrides, saw)
+        raise ValueError(
+            f"unknown model parameters {unknown}: neither ResponseParams nor MocapParams fields "
+            f"(MocapParams: {', '.join(sorted(capture_names))})"
+        )
+    response = {k: v for k, v in values.items() if k in response_names}
+    return response, {k: v for k, v in values.items() if k in capture_names}
+
+
+def model_params(profile: str = DEFAULT_PROFILE, overrides: dict | None = None):
+    """The (ResponseParams, MocapParams) a beetle and its capture are built with: the fit, the
+    profile's values, then ``overrides`` (either kind's fields)."""
+    from beetle_sim.envs.mocap import load_capture_params
+    from beetle_sim.response import load_response_params
+
+    response, capture = split_overrides(overrides or {})
+    return load_response_params(profile=profile, **response), load_capture_params(profile, **capture)

@@ -31,8 +31,7 @@ from beetle_sim.envs.task import (
     ProtocolSchedule,
     RewardWeights,
 )
-from beetle_sim.profiles import DEFAULT_PROFILE
-from beetle_sim.response import load_response_params
+from beetle_sim.profiles import DEFAULT_PROFILE, model_params
 from beetle_sim.validation import check_count
 
 
@@ -66,7 +65,7 @@ class BatchedEnv(VecEnv):
         self.schedules = [
             ProtocolSchedule(t_updates, trials_per_beetle, rest_s, population_size) for _ in range(num_envs)
         ]
-        params = load_response_params(profile=profile, **(response_overrides or {}))
+        params, capture = model_params(profile, response_overrides)
         self.task = make_task(
             num_envs,
             self.backend,
@@ -81,7 +80,7 @@ class BatchedEnv(VecEnv):
             start_heading_sd_deg=start_heading_sd_deg,
             population_size=population_size,
             reward_weights=reward_weights or RewardWeights(),
-            mocap=mocap or MocapParams(),
+            mocap=mocap or capture,
         )
         self.render_mode = None
         super().__init__(num_envs, self.task.spec.observation_space, self.task.spec.action_space)

@@ -30,6 +30,16 @@ class MocapParams:
     """Mean length of a marker-loss episode; assumption (occlusions come in bursts)."""
     filter_window_s: float = 0.1
     """Moving-average window (2.5); trailing, so a controller can use it online."""
+    mislabel_fraction: float = 0.0
+    """Share of mis-tracking episodes in which the three markers are tracked but mislabelled, so
+    the pose comes with a wrong heading, rather than lost (no pose, the last one held). The paper
+    says the markers were "miss-tracked" (2.5) and its program computed the pose from the three
+    markers' coordinates (2.4), which covers both. Assumption, bracket 0-1; 0 (all lost) is the
+    model before issue 12's capture option. Mislabelled frames count as mis-tracked."""
+    mislabel_offset_deg: float = 120.0
+    """Heading error of a mislabelled pose: a cyclic relabelling of three markers at the corners
+    of a near-equilateral triangle (Fig. S1B) turns the computed heading by about 120°, either way
+    at random per episode. Assumption, bracket 90-180."""
 
     def __post_init__(self) -> None:
         check_range("MocapParams.rate_hz", self.rate_hz, 1.0, 1000.0)
@@ -39,6 +49,20 @@ class MocapParams:
         check_range("MocapParams.loss_beta", self.loss_beta, 1e-3, 1e3)
         check_range("MocapParams.loss_burst_s", self.loss_burst_s, 1e-3, 100.0)
         check_range("MocapParams.filter_window_s", self.filter_window_s, 0.0, 10.0)
+        check_range("MocapParams.mislabel_fraction", self.mislabel_fraction, 0.0, 1.0)
+        check_range("MocapParams.mislabel_offset_deg", self.mislabel_offset_deg, 1.0, 180.0)
+
+
+def load_capture_params(profile: str | None = None, **overrides) -> MocapParams:
+    """The capture model: the defaults, the ``profile``'s capture values, then ``overrides``."""
+    from dataclasses import fields, replace
+
+    from beetle_sim.profiles import DEFAULT_PROFILE, load_profile
+
+    unknown = set(overrides) - {f.name for f in fields(MocapParams)}
+    if unknown:
+        raise ValueError(f"unknown MocapParams fields {sorted(unknown)}")
+    return replace(MocapParams(), **{**load_profile(profile or DEFAULT_PROFILE).capture, **overrides})
 
 
 class MotionCapture:
@@ -54,14 +78,15 @@ class MotionCapture:
         self.loss_fraction = np.zeros(num)
         self._p_lose = np.zeros(num)
         self._lost = np.zeros(num, dtype=bool)
-        # The last width-1 frames (x, y, sin and cos of the heading; whether each had a pose), for
-        # the trailing window.
-        self._history = np.zeros((num, 4, self.width - 1))
-        self._history_valid = np.zeros((num, self.width - 1), dtype=bool)
+        self._offset = np.zeros(num)  # heading error of the current mis-tracking episode (0: lost)
         self.frames = np.zeros(num, dtype=int)
         self.lost_frames = np.zeros(num, dtype=int)
-        self.filtered = np.zeros((num, 3))
-        self._started = np.zeros(num, dtype=bool)
+        # What the controller sees online, and what the analysis sees: the same filter unless
+        # markers can be mislabelled, whose wrong headings the offline analysis drops.
+        self._online = TrailingFilter(self.width, num)
+        self._offline = TrailingFilter(self.width, num) if params.mislabel_fraction > 0 else self._online
+        self.analysed = np.zeros((0, 0, 3))
+        """The last ``observe`` call's poses as the analysis sees them (the records' trajectory)."""
 
     def start(self, k: int, rng: np.random.Generator) -> None:
         """A new trial on row ``k``: its loss rate drawn, nothing tracked yet."""
@@ -73,9 +98,34 @@ class MotionCapture:
         lose = recover * fraction / max(1.0 - fraction, 1e-9)
         self._p_lose[k] = 1.0 - math.exp(-lose / p.rate_hz)
         self._lost[k] = bool(rng.random() < fraction)
-        self._history[k], self._history_valid[k] = 0.0, False
+        self._offset[k] = self._episode_offsets(rng, 1)[0] if self._lost[k] else 0.0
+        self._online.restart(k)
+        self._offline.restart(k)
         self.frames[k], self.lost_frames[k] = 0, 0
-        self._started[k] = False
+
+    def _episode_offsets(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """Heading errors of ``count`` new mis-tracking episodes: 0 (lost) or ±offset (mislabelled).
+
+        Draws nothing while ``mislabel_fraction`` is 0, so the model without it keeps its streams.
+        """
+        p = self.params
+        if p.mislabel_fraction <= 0 or count == 0:
+            return np.zeros(count)
+        u = rng.random((2, count))
+        sign = np.where(u[1] < 0.5, -1.0, 1.0)
+        return np.where(u[0] < p.mislabel_fraction, sign * math.radians(p.mislabel_offset_deg), 0.0)
+
+    def _mislabel(self, rows: np.ndarray, before: np.ndarray, lost: np.ndarray) -> np.ndarray:
+        """Each mis-tracked frame's heading error (m, n): its episode's, drawn when it begins."""
+        m, n = lost.shape
+        starts = lost & ~np.concatenate([before[:, None], lost[:, :-1]], axis=1)
+        episode = np.cumsum(starts, axis=1)  # 0: the episode running before these frames
+        offset = np.zeros((m, n))
+        for j, k in enumerate(rows.tolist()):
+            table = np.concatenate([[self._offset[k]], self._episode_offsets(self._rngs[k], int(episode[j, -1]))])
+            offset[j] = np.where(lost[j], table[episode[j]], 0.0)
+            self._offset[k] = table[episode[j, -1]]
+        return offset
 
     def lost_frame_fraction(self, rows=None) -> np.ndarray:
         rows = slice(None) if rows is None else rows
@@ -86,7 +136,9 @@ class MotionCapture:
         them valid for row j; return the filtered poses (m, n, 3) (past a row's frames: padding).
 
         A frame's filtered pose is the mean of the tracked poses in the trailing window (heading
-        as a circular mean); with none in the window the last filtered pose is held.
+        as a circular mean); with none in the window the last filtered pose is held. What the
+        offline analysis sees of the same frames (mislabelled ones dropped) is left in
+        ``analysed``; without mislabels it is the same array.
         """
         rows, frames = np.asarray(rows, dtype=int), np.asarray(frames, dtype=int)
         p = self.params
@@ -98,24 +150,56 @@ class MotionCapture:
             rng.standard_normal(out=noise[j, :count])
         noise *= [p.position_noise_mm, p.position_noise_mm, math.radians(p.heading_noise_deg)]
         valid = np.arange(n)[None, :] < frames[:, None]
-        lost = marker_loss_chain(self._lost[rows], draws < self._p_lose[rows, None], draws >= self._p_recover, valid)
+        before = self._lost[rows]
+        lost = marker_loss_chain(before, draws < self._p_lose[rows, None], draws >= self._p_recover, valid)
         self._lost[rows] = lost[np.arange(m), frames - 1]
         self.frames[rows] += frames
         self.lost_frames[rows] += lost.sum(axis=1)
+        x, y = true[..., 0] + noise[..., 0], true[..., 1] + noise[..., 1]
+        heading = true[..., 2] + noise[..., 2]
+        if p.mislabel_fraction <= 0:
+            out = self.analysed = self._online.apply(rows, true[:, 0], x, y, heading, ~lost & valid, frames)
+            return out
+        # Mislabelled frames give the controller a pose with a wrong heading; the offline analysis
+        # drops them as it drops the lost ones.
+        offset = self._mislabel(rows, before, lost)
+        mislabelled = offset != 0
+        out = self._online.apply(rows, true[:, 0], x, y, heading + offset, ~(lost & ~mislabelled) & valid, frames)
+        self.analysed = self._offline.apply(rows, true[:, 0], x, y, heading, ~lost & valid, frames)
+        return out
 
+
+class TrailingFilter:
+    """The 0.1 s trailing moving average of K trials' tracked poses (2.5), frame by frame: x, y
+    and the heading as a circular mean; a window without a tracked frame holds the last pose."""
+
+    def __init__(self, width: int, num: int):
+        self.width = width
+        # The last width-1 frames (x, y, sin and cos of the heading; whether each had a pose).
+        self._history = np.zeros((num, 4, width - 1))
+        self._history_valid = np.zeros((num, width - 1), dtype=bool)
+        self.filtered = np.zeros((num, 3))
+        self._started = np.zeros(num, dtype=bool)
+
+    def restart(self, k: int) -> None:
+        self._history[k], self._history_valid[k] = 0.0, False
+        self._started[k] = False
+
+    def apply(self, rows, placement, x, y, heading, tracked_new, frames) -> np.ndarray:
+        """Filtered poses (m, n, 3) of rows' new frames (m, n); ``placement`` (m, 3) is the pose
+        held before a trial's first tracked frame; ``frames[j]`` of row j's frames are valid."""
+        m, n = x.shape
         first = ~self._started[rows]
         if np.any(first):  # before the first tracked frame: the placement pose
-            self.filtered[rows[first]] = true[first, 0]
+            self.filtered[rows[first]] = placement[first]
             self._started[rows] = True
         # The trailing window over the last width-1 frames and these, per component (x, y, sin
         # and cos of the heading, and whether the frame has a pose) along the last axis.
         w = self.width
-        tracked = np.concatenate([self._history_valid[rows], ~lost & valid], axis=1)
+        tracked = np.concatenate([self._history_valid[rows], tracked_new], axis=1)
         values = np.empty((m, 4, w - 1 + n))
         values[..., : w - 1] = self._history[rows]
-        heading = true[..., 2] + noise[..., 2]
-        values[:, 0, w - 1 :] = true[..., 0] + noise[..., 0]
-        values[:, 1, w - 1 :] = true[..., 1] + noise[..., 1]
+        values[:, 0, w - 1 :], values[:, 1, w - 1 :] = x, y
         values[:, 2, w - 1 :], values[:, 3, w - 1 :] = np.sin(heading), np.cos(heading)
         weighted = np.empty((m, 5, w - 1 + n))
         np.multiply(values, tracked[:, None, :], out=weighted[:, :4])

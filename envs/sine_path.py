@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 
 from beetle_sim.beetle import Beetle, Beetles, check_backend
-from beetle_sim.envs.mocap import MocapParams
+from beetle_sim.envs.mocap import MocapParams, load_capture_params
 from beetle_sim.envs.task import (
     CONTINUOUS_DEADZONE,
     DEFAULT_DECISION_CLOCK,
@@ -104,7 +104,7 @@ class SinePathEnv(gym.Env):
             start_heading_sd_deg=start_heading_sd_deg,
             population_size=population_size,
             reward_weights=reward_weights if reward_weights is not None else RewardWeights(),
-            mocap=mocap or MocapParams(),
+            mocap=mocap or load_capture_params(profile),
         )
         if beetle is None:
             params = load_response_params(profile=profile)

@@ -360,7 +360,7 @@ class SinePathTask:
         infos = []
         for j, k in enumerate(rows):
             self.stimuli[k] = []
-            self.filtered[k] = [np.c_[[0.0], first[j]]] if self.record else []
+            self.filtered[k] = [np.c_[[0.0], self.mocap.analysed[j]]] if self.record else []
             self.true[k] = [np.c_[[0.0], poses[j : j + 1]]] if self.record else []
             pose = tuple(float(v) for v in poses[j])
             infos.append(self._info(k, pose, (0.0, 0.0), None, dict.fromkeys(REWARD_TERMS, 0.0), False))
@@ -489,6 +489,7 @@ class SinePathTask:
         finite = np.all(np.isfinite(true) | ~valid[..., None], axis=(1, 2))
         unstable = motion.unstable | ~finite
         filtered = self.mocap.observe(rows, np.nan_to_num(true), frames)
+        analysed = self.mocap.analysed  # the recorded trajectory: the offline analysis's poses
 
         # The first ending event inside this step cuts it short; on a tie the order reached,
         # left_floor, timeout decides.
@@ -559,7 +560,7 @@ class SinePathTask:
             if self.record:
                 e = int(end[j])
                 self.true[k].append(np.c_[times[j, :e], true[j, :e]])
-                self.filtered[k].append(np.c_[times[j, :e], filtered[j, :e]])
+                self.filtered[k].append(np.c_[times[j, :e], analysed[j, :e]])
             info = self._info(k, tuple(poses[j]), tuple(drives[j]), records[j], term_values[j], flags[j], lost[j])
             if self.done[k]:
                 info.update(self.episode_summary(k, OUTCOMES[outcome[j]]))

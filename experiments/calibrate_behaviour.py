@@ -53,10 +53,11 @@ CALIBRATED = (
     "failure_fatigue",
     "unilateral_half_count",
     "wander_yaw_sd_deg_s",
+    "mislabel_fraction",
 )
 """The behaviour parameters no single figure pins down (issue 12), with the two older assumptions
-the exclusions and Table S1's SDs bound (``results/sensitivity.md``, ``results/profile_wander.md``);
-the prior's other values stay."""
+the exclusions and Table S1's SDs bound (``results/sensitivity.md``, ``results/profile_wander.md``)
+and the capture's share of mislabelled (rather than lost) markers; the prior's other values stay."""
 MEASURES = {
     "success": "success_rate_pct",
     "navigation_time": "navigation_time_s",
@@ -228,9 +229,13 @@ class _NoTracking:
         pass
 
 
-def fit_posterior(bank: list[dict], targets: list[dict], seed: int, samples: int = 2000) -> tuple[np.ndarray, float]:
+def fit_posterior(
+    bank: list[dict], targets: list[dict], seed: int, samples: int = 2000, max_epochs: int | None = None
+) -> tuple[np.ndarray, float]:
     """NPE on the bank for ``targets``: posterior samples at the paper's values (samples, params)
-    and the fraction of the network's draws that fell outside the prior (its leakage)."""
+    and the fraction of the network's draws that fell outside the prior (its leakage). Training
+    stops when the validation loss has not improved for 20 epochs (sbi's rule), or after
+    ``max_epochs``."""
     import torch
     from sbi.inference import NPE
     from sbi.utils import BoxUniform
@@ -242,7 +247,9 @@ def fit_posterior(bank: list[dict], targets: list[dict], seed: int, samples: int
     prior = BoxUniform(torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32))
     inference = NPE(prior=prior, show_progress_bars=False, tracker=_NoTracking())
     inference.append_simulations(torch.tensor(theta, dtype=torch.float32), torch.tensor(x, dtype=torch.float32))
-    estimator = inference.train(training_batch_size=min(100, len(bank)), show_train_summary=False)
+    estimator = inference.train(
+        training_batch_size=min(100, len(bank)), show_train_summary=False, max_num_epochs=max_epochs or 2**31 - 1
+    )
     posterior = inference.build_posterior(estimator)
     observed = torch.tensor([[t["value"] for t in targets]], dtype=torch.float32)
     # Drawn from the network directly, then the draws outside the prior's box dropped: rejection
@@ -298,12 +305,12 @@ def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
     return save(fig, out / "posterior_pairs.png", dpi=70)
 
 
-def loro_rows(targets, bank, ex, seed, beetles, predict_draws) -> tuple[list[dict], dict]:
+def loro_rows(targets, bank, ex, seed, beetles, predict_draws, max_epochs=None) -> tuple[list[dict], dict]:
     """Each t_update row predicted by the posterior that did not see it (Table S2's columns)."""
     rows, posteriors = [], {}
     for t_update in T_UPDATES:
         seen = [t for t in targets if t.get("t_update_s") != t_update]
-        samples, leakage = fit_posterior(bank, seen, seed)
+        samples, leakage = fit_posterior(bank, seen, seed, max_epochs=max_epochs)
         posteriors[str(t_update)] = {**point(samples), "leakage": leakage}
         sims = predictive(ex, samples, predict_draws, seed + int(10 * t_update), beetles)
         for kp in (0.25, 0.5, 0.75):
@@ -354,6 +361,12 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--predictive", type=bounded_int(1, 1000), default=8, help="posterior predictive simulations per posterior"
     )
+    p.add_argument(
+        "--max-epochs",
+        type=bounded_int(1, 1_000_000),
+        default=None,
+        help="cap each posterior network's training (default: until its validation loss stops improving)",
+    )
     p.add_argument("--install", action="store_true", help="also write assets/profiles/calibrated.json")
     add_seed(p, help="prior draws, network training and predictive simulations")
     add_workers(p)
@@ -373,10 +386,12 @@ def run(args: argparse.Namespace) -> dict:
             bank = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update)
         bank = [r for r in bank if r["index"] < args.draws]
         bank_s = time.perf_counter() - started
-        samples, leakage = fit_posterior(bank, targets, args.seed)
+        samples, leakage = fit_posterior(bank, targets, args.seed, max_epochs=args.max_epochs)
         estimate = point(samples)
         checks = predictive(ex, samples, args.predictive, args.seed, args.beetles)
-        loro, loro_points = loro_rows(targets, bank, ex, args.seed, args.beetles, args.predictive)
+        loro, loro_points = loro_rows(
+            targets, bank, ex, args.seed, args.beetles, args.predictive, max_epochs=args.max_epochs
+        )
     np.save(args.out / "posterior_samples.npy", samples)
     figure = _pairs_figure(samples, args.out)
     with (args.out / "loro_table_s2.csv").open("w", newline="") as f:

@@ -142,16 +142,23 @@ def add_design(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def parse_vary(items: list[str], flag: str = "--vary") -> list[tuple[str, list[float]]]:
-    """``PARAM=V1,V2,...`` items of a response-parameter option (errors name ``flag``)."""
+def parse_vary(items: list[str], flag: str = "--vary", capture: bool = True) -> list[tuple[str, list[float]]]:
+    """``PARAM=V1,V2,...`` items of a model-parameter option (errors name ``flag``): ResponseParams
+    fields, and with ``capture`` MocapParams fields too."""
+    from beetle_sim.envs.mocap import MocapParams
+
     names = {f.name for f in fields(ResponseParams)}
+    kinds = "a ResponseParams field"
+    if capture:
+        names |= {f.name for f in fields(MocapParams)}
+        kinds = "a ResponseParams or MocapParams field"
     out = []
     for item in items:
         if "=" not in item:
             raise ValueError(f"{flag} must be PARAM=V1,V2,..., got {item!r}")
         name, values = item.split("=", 1)
         if name not in names:
-            raise ValueError(f"{flag} parameter must be a ResponseParams field, got {name!r}")
+            raise ValueError(f"{flag} parameter must be {kinds}, got {name!r}")
         try:
             numbers = [float(v) for v in values.split(",") if v]
         except ValueError as err:

@@ -51,9 +51,9 @@ def _checked(config, flag: str, **changes):
 def run_profile(args: argparse.Namespace) -> dict:
     if not 10 <= args.beetles <= MAX_MONTE_CARLO_BEETLES:
         raise ValueError(f"--beetles must be in [10, {MAX_MONTE_CARLO_BEETLES}], got {args.beetles}")
-    [(name, values)] = parse_vary([args.param], "--param")
+    [(name, values)] = parse_vary([args.param], "--param", capture=False)
     fixed = {}
-    for item in parse_vary(args.fixed, "--with"):
+    for item in parse_vary(args.fixed, "--with", capture=False):
         if len(item[1]) != 1 or item[0] == name:
             raise ValueError(f"--with takes one value of another parameter, got {item[0]}={item[1]}")
         fixed[item[0]] = item[1][0]

@@ -58,7 +58,8 @@ class SweepConfig:
     decision_clock: str = DEFAULT_DECISION_CLOCK
     """When the next decision comes (``beetle_sim.envs.task.DECISION_CLOCKS``)."""
     response_overrides: dict = field(default_factory=dict)
-    """ResponseParams fields changed from the profile's model (sensitivity runs)."""
+    """Model parameters changed from the profile's (``--set``, ``--vary``, a calibration draw):
+    ResponseParams fields, or MocapParams fields for the capture (``profiles.split_overrides``)."""
     profile: str = DEFAULT_PROFILE
     """The beetle model (``beetle_sim.profiles``): ``s1``, ``prior`` or ``calibrated``."""
     backend: str = "physics"
@@ -213,16 +214,16 @@ class TrialBatch:
 
     def __init__(self, config: SweepConfig, slots: int = 1, threads: int | None = None):
         from beetle_sim.envs.sine_path import make_task
-        from beetle_sim.response import load_response_params
+        from beetle_sim.profiles import model_params
 
         self.config = config
         self._policy = None
         # The hand-written controllers act in the continuous space; a policy in its own.
         action_type = self._load_policy().action_type if config.controller == "policy" else "continuous"
-        params = load_response_params(profile=config.profile, **config.response_overrides)
+        params, capture = model_params(config.profile, config.response_overrides)
         self.task = make_task(
             slots, config.backend, config.population_seed, params, record=True, threads=threads,
-            action_type=action_type, decision_clock=config.decision_clock,
+            action_type=action_type, decision_clock=config.decision_clock, mocap=capture,
         )  # fmt: skip
         self.slots = slots
 

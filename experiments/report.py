@@ -11,7 +11,7 @@ from beetle_sim.experiments import analysis, figures, responses
 from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, load_paper_table_s2
 from beetle_sim.experiments.comparison import MEASURES
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
-from beetle_sim.profiles import DEFAULT_PROFILE, load_profile
+from beetle_sim.profiles import DEFAULT_PROFILE, load_profile, split_overrides
 from beetle_sim.response import FITTED_FIELDS, ResponseParams
 
 PAPER_EXCLUSIONS = {"trials": 228, "unilateral": 30, "marker_loss": 41, "analysed": 157, "successes": 112}
@@ -94,22 +94,34 @@ def field_docstring(source: str, name: str) -> str:
     return " ".join(rest[3 : rest.index('"""', 3)].split())
 
 
+MOCAP_ASSUMPTIONS = ("mislabel_fraction", "mislabel_offset_deg")
+"""The capture parameters the assumptions table lists: its failure modes that change the navigations."""
+
+
 def assumptions_md(overrides: dict | None = None, profile: str = DEFAULT_PROFILE) -> str:
-    """Every response parameter that is not fitted, with the value this run used and its
-    docstring's source; a value set by the profile or changed by ``--vary`` is marked."""
+    """Every response parameter that is not fitted, and the capture's failure modes, with the
+    value this run used and its docstring's source; a value set by the profile or changed by
+    ``--set`` / ``--vary`` is marked."""
     import inspect
 
-    source = inspect.getsource(ResponseParams)
+    from beetle_sim.envs.mocap import MocapParams
+
     lines = ["| Parameter | Value | Source or reason |", "|---|---|---|"]
-    overrides = overrides or {}
-    chosen = load_profile(profile).overrides
-    params = replace(ResponseParams(), **{**chosen, **overrides})
-    for f in fields(ResponseParams):
-        if f.name in FITTED_FIELDS or f.name == "yaw_rate_knots_hz":
-            continue
-        mark = " (varied)" if f.name in overrides else (f" (profile {profile})" if f.name in chosen else "")
-        value = f"{getattr(params, f.name)!r}" + mark
-        lines.append(f"| `{f.name}` | {value} | {field_docstring(source, f.name)} |")
+    response, capture = split_overrides(overrides or {})
+    chosen = load_profile(profile)
+    tables = (
+        (ResponseParams, response, chosen.overrides, lambda name: name in FITTED_FIELDS or name == "yaw_rate_knots_hz"),
+        (MocapParams, capture, chosen.capture, lambda name: name not in MOCAP_ASSUMPTIONS),
+    )
+    for cls, changed, profiled, skip in tables:
+        source = inspect.getsource(cls)
+        params = replace(cls(), **{**profiled, **changed})
+        for f in fields(cls):
+            if skip(f.name):
+                continue
+            mark = " (varied)" if f.name in changed else (f" (profile {profile})" if f.name in profiled else "")
+            value = f"{getattr(params, f.name)!r}" + mark
+            lines.append(f"| `{f.name}` | {value} | {field_docstring(source, f.name)} |")
     return "\n".join(lines)
 
 

@@ -21,7 +21,7 @@ from beetle_sim.experiments.options import (
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.report import write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
-from beetle_sim.response import load_response_params
+from beetle_sim.profiles import model_params
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
@@ -39,8 +39,8 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="PARAM=V",
-        help="change a response parameter from the profile's value for this sweep (repeat to change several "
-        "together; the report marks them varied)",
+        help="change a model parameter (a ResponseParams field, or a MocapParams one for the capture) from the "
+        "profile's value for this sweep (repeat to change several together; the report marks them varied)",
     )
     p.add_argument(
         "--vary",
@@ -67,13 +67,13 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
     # Every --set and --vary value is checked before any sweep runs or any file is written.
     overrides = parse_set(args.set)
     try:
-        load_response_params(profile=args.profile, **overrides)
+        model_params(args.profile, overrides)
     except (TypeError, ValueError) as err:
         raise ValueError(f"{' '.join(f'--set {item}' for item in args.set)}: {err}") from None
     variants = [(name, value) for name, values in parse_vary(args.vary) for value in values]
     for name, value in variants:
         try:
-            load_response_params(profile=args.profile, **{**overrides, name: value})
+            model_params(args.profile, {**overrides, name: value})
         except (TypeError, ValueError) as err:
             raise ValueError(f"--vary {name}={value:g}: {err}") from None
     config = SweepConfig(

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from beetle_sim import AntennaStimulus, ElytraStimulus
+from beetle_sim.envs.mocap import MocapParams
 from beetle_sim.model_files import assets_dir
-from beetle_sim.profiles import PROFILES, load_profile
+from beetle_sim.profiles import PROFILES, load_profile, model_params, split_overrides
 from beetle_sim.response import ResponseModel, ResponseParams, SessionState, draw_traits, load_response_params
 
 DT = 0.002
@@ -98,14 +99,27 @@ def test_the_new_mechanisms_keep_the_output_independent_of_chunking(params):
 
 def test_s1_is_the_fit_alone_and_the_prior_sets_only_sourced_values_in_their_brackets():
     assert load_response_params(profile="s1") == load_response_params()
+    assert model_params("s1")[1] == MocapParams()
     data = json.loads((assets_dir() / "profiles" / "prior.json").read_text())
-    names = {f.name for f in fields(ResponseParams)}
+    names = {f.name for f in fields(ResponseParams)} | {f.name for f in fields(MocapParams)}
     for name, entry in data["params"].items():
         low, high = entry["bracket"]
         assert name in names and low <= entry["value"] <= high and entry["source"]
-    prior = load_response_params(profile="prior")
-    assert all(getattr(prior, k) == v["value"] for k, v in data["params"].items())
+    prior, capture = model_params("prior")
+    assert all(getattr(prior if hasattr(prior, k) else capture, k) == v["value"] for k, v in data["params"].items())
+    assert capture.mislabel_fraction == data["params"]["mislabel_fraction"]["value"]
     assert set(PROFILES) == {"s1", "prior", "calibrated"}
+
+
+def test_model_parameters_are_sorted_into_the_beetle_and_its_capture_or_refused_by_name():
+    assert split_overrides({"yaw_rate_scale": 1.2, "mislabel_fraction": 0.3}) == (
+        {"yaw_rate_scale": 1.2},
+        {"mislabel_fraction": 0.3},
+    )
+    with pytest.raises(ValueError, match=r"unknown model parameters \['yaw_rate'\].*mislabel_fraction"):
+        split_overrides({"yaw_rate": 1.0})
+    _, capture = model_params("prior", {"mislabel_fraction": 0.25})
+    assert capture.mislabel_fraction == 0.25
 
 
 def test_a_bad_profile_is_refused_by_name(tmp_path):
@@ -127,7 +141,13 @@ def test_every_beetle_builder_takes_the_profile():
     assert BatchedReducedEnv(2, profile="prior").task.beetles.params == prior
     batch = TrialBatch(SweepConfig(backend="reduced", profile="prior"))
     assert batch.task.beetles.params == prior
+    assert batch.task.spec.mocap == model_params("prior")[1]  # the profile's capture too
     batch.close()
+    batch = TrialBatch(SweepConfig(backend="reduced", profile="prior", response_overrides={"mislabel_fraction": 0.0}))
+    assert batch.task.spec.mocap.mislabel_fraction == 0.0 and batch.task.beetles.params == prior
+    batch.close()
+    assert SinePathEnv(backend="reduced", profile="prior").task.spec.mocap.mislabel_fraction == 0.5
+    assert BatchedReducedEnv(2, profile="prior").task.spec.mocap.mislabel_fraction == 0.5
     with pytest.raises(ValueError, match="--profile must be one of"):
         SweepConfig(profile="best")
 

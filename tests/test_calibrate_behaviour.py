@@ -47,7 +47,7 @@ def test_a_bank_begun_under_another_configuration_is_refused(tmp_path):
 def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeypatch):
     seen = {}
 
-    def fake_fit(bank, targets, seed, samples=2000):
+    def fake_fit(bank, targets, seed, samples=2000, max_epochs=None):
         held = {1.0, 1.5, 2.0} - {t["t_update_s"] for t in targets if t["t_update_s"] is not None}
         (row,) = held
         seen[row] = {t["name"] for t in targets}
@@ -66,10 +66,14 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
         assert any(n.startswith("s2/") for n in names) and "exclusions/unilateral" in names
 
 
-def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
+def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True):
+    """The command on a tiny bank; then the bank cut as if interrupted after six draws and
+    resumed (by the command again, or by its bank step alone), ending with the same draws."""
+    from beetle_sim.executor import Executor
+
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "cal"
-    args = ["calibrate-behaviour", "--draws", "10", "--beetles", "1", "--predictive", "1", "--workers", "1"]
+    args = ["calibrate-behaviour", "--draws", "10", "--beetles", "1", "--predictive", "1", "--workers", "1", *extra]
     assert main([*args, "--out", str(out)]) == 0
     bank = (out / "bank.jsonl").read_text().splitlines()
     assert len(bank) == 10
@@ -77,10 +81,29 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     assert profile["profile"] == "calibrated" and "Table S2 (all nine cells)" in profile["saw"]
     lines = (out / "loro_table_s2.csv").read_text().splitlines()
     assert lines[0].startswith("t_update_s,kp,success_rate_pct") and len(lines) == 10
+    summary = json.loads((out / "summary.json").read_text())
     (out / "bank.jsonl").write_text("\n".join(bank[:6]) + "\n")  # as if interrupted after six draws
-    assert main([*args, "--out", str(out)]) == 0
+    if resume_with_cli:
+        assert main([*args, "--out", str(out)]) == 0
+    else:
+        with Executor(1) as ex:
+            assert len(cb.run_bank(out, 10, 0, 1, ex)) == 10
     assert (out / "bank.jsonl").read_text().splitlines() == bank
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal"]  # nothing (sbi's logs) in the working folder
+    return summary
+
+
+def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
+    """The whole command on a tiny bank, its networks' training capped, and its bank resumed (the
+    slow test below trains the networks to sbi's stopping rule and resumes with the command)."""
+    summary = _small_calibration(tmp_path, monkeypatch, "--max-epochs", "3", resume_with_cli=False)
+    assert set(summary["posterior_median"]) == set(cb.CALIBRATED)
+
+
+@pytest.mark.slow
+def test_a_small_calibration_trains_its_networks_to_convergence_and_resumes(tmp_path, monkeypatch):
+    summary = _small_calibration(tmp_path, monkeypatch)
+    assert set(summary["posterior_median"]) == set(cb.CALIBRATED)
 
 
 def test_the_paper_predicts_itself_and_a_far_prediction_scores_nothing():
