@@ -66,14 +66,18 @@ def load_profile(name: str = DEFAULT_PROFILE) -> Profile:
     return Profile(name, overrides, capture, saw)
 
 
-def split_overrides(values: dict) -> tuple[dict, dict]:
-    """A flat dict of model parameters as (ResponseParams fields, MocapParams fields); a name
-    that is neither is refused, naming both sets' fields."""
+def model_field_names() -> tuple[set[str], set[str]]:
+    """The names a model parameter can have: (ResponseParams fields, MocapParams fields)."""
     from beetle_sim.envs.mocap import MocapParams
     from beetle_sim.response import ResponseParams
 
-    response_names = {f.name for f in fields(ResponseParams)}
-    capture_names = {f.name for f in fields(MocapParams)}
+    return {f.name for f in fields(ResponseParams)}, {f.name for f in fields(MocapParams)}
+
+
+def split_overrides(values: dict) -> tuple[dict, dict]:
+    """A flat dict of model parameters as (ResponseParams fields, MocapParams fields); a name
+    that is neither is refused, naming both sets' fields."""
+    response_names, capture_names = model_field_names()
     unknown = sorted(set(values) - response_names - capture_names)
     if unknown:
         raise ValueError(

@@ -550,7 +550,7 @@ def report_md(result: dict, targets: list[dict]) -> str:
             f"- draws with that success and a top-bin turn (33-40 Hz, both antennae) of at least 90 % of the "
             f"paper's {r['paper_top_bin_deg']:.1f}°: **{r['draws_with_paper_top_bin_and_success']}**",
             f"- correlation across the draws between mean cell success and the top-bin turn: "
-            f"**{r['success_top_bin_correlation']:.2f}** (the failures come from stimuli the beetle does not answer, "
-            "which the controller answers with its highest frequencies)",
+            f"**{r['success_top_bin_correlation']:.2f}** (near 1: across the prior, a draw succeeds less only by "
+            "turning less)",
         ]
     return "\n".join(lines) + "\n"

@@ -6,13 +6,11 @@ from __future__ import annotations
 import argparse
 import math
 import os
-from dataclasses import fields
 from pathlib import Path
 
 from beetle_sim.beetle import BACKENDS
 from beetle_sim.envs.task import DECISION_CLOCKS
 from beetle_sim.experiments.protocol import SweepConfig
-from beetle_sim.response import ResponseParams
 
 MAX_WORKERS = 64
 MAX_BEETLE_ID = 9_999
@@ -145,12 +143,12 @@ def add_design(parser: argparse.ArgumentParser) -> None:
 def parse_vary(items: list[str], flag: str = "--vary", capture: bool = True) -> list[tuple[str, list[float]]]:
     """``PARAM=V1,V2,...`` items of a model-parameter option (errors name ``flag``): ResponseParams
     fields, and with ``capture`` MocapParams fields too."""
-    from beetle_sim.envs.mocap import MocapParams
+    from beetle_sim.profiles import model_field_names
 
-    names = {f.name for f in fields(ResponseParams)}
+    names, capture_names = model_field_names()
     kinds = "a ResponseParams field"
     if capture:
-        names |= {f.name for f in fields(MocapParams)}
+        names |= capture_names
         kinds = "a ResponseParams or MocapParams field"
     out = []
     for item in items:

@@ -109,19 +109,17 @@ def assumptions_md(overrides: dict | None = None, profile: str = DEFAULT_PROFILE
     lines = ["| Parameter | Value | Source or reason |", "|---|---|---|"]
     response, capture = split_overrides(overrides or {})
     chosen = load_profile(profile)
+    fitted = {*FITTED_FIELDS, "yaw_rate_knots_hz"}
     tables = (
-        (ResponseParams, response, chosen.overrides, lambda name: name in FITTED_FIELDS or name == "yaw_rate_knots_hz"),
-        (MocapParams, capture, chosen.capture, lambda name: name not in MOCAP_ASSUMPTIONS),
+        (ResponseParams, response, chosen.overrides, [f.name for f in fields(ResponseParams) if f.name not in fitted]),
+        (MocapParams, capture, chosen.capture, MOCAP_ASSUMPTIONS),
     )
-    for cls, changed, profiled, skip in tables:
+    for cls, changed, profiled, listed in tables:
         source = inspect.getsource(cls)
         params = replace(cls(), **{**profiled, **changed})
-        for f in fields(cls):
-            if skip(f.name):
-                continue
-            mark = " (varied)" if f.name in changed else (f" (profile {profile})" if f.name in profiled else "")
-            value = f"{getattr(params, f.name)!r}" + mark
-            lines.append(f"| `{f.name}` | {value} | {field_docstring(source, f.name)} |")
+        for name in listed:
+            mark = " (varied)" if name in changed else (f" (profile {profile})" if name in profiled else "")
+            lines.append(f"| `{name}` | {getattr(params, name)!r}{mark} | {field_docstring(source, name)} |")
     return "\n".join(lines)
 
 
