@@ -158,8 +158,14 @@ class ResponseParams:
     freeze_log_sd: float = 1.2
     """Log-SD of the (lognormal, heavy-tailed) freeze lengths; bracket 0.5-2 (the lines differ 20-fold)."""
     freeze_wake_probability: float = 1.0
-    """Chance that a stimulus ends a freeze (and is answered); otherwise it meets no response.
-    Bracket 0.1-0.8: stimulating a halted cyborg cockroach cut its stop time by 78 % (literature.md)."""
+    """Chance that a stimulus ends a freeze that is not deep (and is answered); otherwise it meets
+    no response. Bracket 0.1-0.8: stimulating a halted cyborg cockroach cut its stop time by 78 % (literature.md)."""
+    freeze_deep_fraction: float = 0.0
+    """Share of freezes that no stimulus ends (0: every freeze can be woken): the beetle answers
+    nothing until the bout's own end, "immobility with stimulation" (Tran-Ngoc et al. 2023), the
+    one failure that can run a trial to its 5-minute time-out. Assumption, bracket 0-0.5:
+    stimulating halted cyborg cockroaches left ~22 % of their stop time (literature.md), which a
+    per-stimulus wake-up at ``freeze_wake_probability`` alone cannot leave."""
     activity_log_sd: float = 0.0
     """Beetle-to-beetle spread (log-SD) of the freeze hazard: feigning is repeatable per individual
     and genetically correlated with locomotor activity (Miyatake et al. 2004, Krams et al. 2014).
@@ -243,6 +249,7 @@ class ResponseParams:
             "freeze_median_s": (0.1, 3600.0),
             "freeze_log_sd": (0.0, 3.0),
             "freeze_wake_probability": (0.0, 1.0),
+            "freeze_deep_fraction": (0.0, 1.0),
             "escape_rate_per_s": (0.0, 1.0),
             "escape_median_s": (0.1, 600.0),
             "activity_log_sd": (0.0, 3.0),
@@ -548,6 +555,8 @@ class ResponseModel:
         self._paused = np.zeros(k, dtype=bool)
         self._next_switch_s = np.full(k, np.inf)
         self._frozen = np.zeros(k, dtype=bool)
+        self._deep = np.zeros(k, dtype=bool)
+        """Whether each row's freeze (while ``_frozen``) is one that no stimulus ends."""
         self._freeze_switch_s = np.full(k, np.inf)
         self._escaping = np.zeros(k, dtype=bool)
         self._escape_switch_s = np.full(k, np.inf)
@@ -591,7 +600,7 @@ class ResponseModel:
         self.time_s[k] = 0.0
         self._ev_n[k] = 0
         self._steps_done[k] = self._run_start_step[k] = 0  # being placed at the origin starts it off
-        self._frozen[k] = False
+        self._frozen[k] = self._deep[k] = False
         self._freeze_switch_s[k] = self._mobile_bout(k)
         self._escaping[k] = False
         self._escape_switch_s[k] = self._calm_bout(k)
@@ -610,6 +619,10 @@ class ResponseModel:
         return self._until_onset(k, self.freeze_rate[k], 4, fatigue)
 
     def _freeze_bout(self, k: int) -> float:
+        """A freeze's length, and whether it is deep (drawn only when deep freezes exist, so that
+        without them the stream is what it was before they did)."""
+        fraction = self.params.freeze_deep_fraction
+        self._deep[k] = fraction > 0 and bool(self._streams[k][4].random() < fraction)
         return self._lognormal_bout(k, self.params.freeze_median_s, self.params.freeze_log_sd, 4)
 
     def _calm_bout(self, k: int, fatigue=None) -> float:
@@ -682,8 +695,8 @@ class ResponseModel:
         return yaw, speed
 
     def _answered(self, rows: np.ndarray, antenna: np.ndarray) -> np.ndarray:
-        """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not), an
-        escaping one answers none; a response may miss, or an antenna stimulus stop the beetle
+        """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not; never
+        from a deep freeze), an escaping one answers none; a response may miss, or an antenna stimulus stop the beetle
         instead (then it pauses)."""
         p = self.params
         u = np.array([self._streams[k][5].random(2) for k in rows]).reshape(len(rows), 2)
@@ -691,7 +704,7 @@ class ResponseModel:
         miss = np.minimum(np.where(antenna, p.antenna_miss_probability, p.elytra_miss_probability) * fatigue, 1.0)
         stop = np.where(antenna, np.minimum(p.antenna_stop_probability * fatigue, 1.0 - miss), 0.0)
         frozen = self._frozen[rows]
-        waking = frozen & (u[:, 1] < p.freeze_wake_probability)
+        waking = frozen & ~self._deep[rows] & (u[:, 1] < p.freeze_wake_probability)
         for k in rows[waking]:
             self._frozen[k] = False
         deaf = (frozen & ~waking) | self._escaping[rows]

@@ -77,6 +77,26 @@ def test_a_frozen_beetle_stands_still_and_stimuli_only_sometimes_wake_it(params)
     assert np.all(yaw[was] > 0.0) and not woken._frozen.any()
 
 
+def test_a_deep_freeze_outlasts_every_stimulus_and_ends_on_its_own(params):
+    p = replace(params, freeze_rate_per_s=1.0, freeze_median_s=30.0, freeze_log_sd=0.1, freeze_wake_probability=1.0)
+    model = _model(replace(p, freeze_deep_fraction=0.5), rows=400)
+    rows = np.arange(400)
+    model.advance(rows, np.full(400, 5000))  # 10 s: nearly every beetle freezes within it
+    was, deep = model._frozen.copy(), model._frozen & model._deep
+    model.freeze_rate[:] = 0.0  # no new freezes from here on
+    yaws = []
+    for _ in range(10):  # ten stimuli, each of which wakes a shallow freeze
+        yaws.append(model.deliver(rows, [AntennaStimulus("right", 30.0)] * 400)[0])
+        model.advance(rows, np.full(400, 500))
+    yaws = np.array(yaws)
+    assert np.all(yaws[:, deep] == 0.0) and np.all(yaws[:, ~deep] > 0.0)
+    n = int(was.sum())  # half the freezes are deep (a 4-SD binomial band)
+    assert n > 300 and abs(deep.sum() / n - 0.5) < 4 * np.sqrt(0.25 / n)
+    model.advance(rows, np.full(400, 22_500))  # 45 s on: the ~30 s bouts have ended
+    assert not model._frozen.any()
+    assert np.all(model.deliver(rows, [AntennaStimulus("right", 30.0)] * 400)[0] > 0.0)
+
+
 def test_freezes_grow_more_likely_as_the_session_attenuates(params):
     p = replace(params, freeze_rate_per_s=0.01, failure_fatigue=5.0)
     model = _model(p)
