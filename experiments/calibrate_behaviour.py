@@ -182,7 +182,8 @@ def run_bank(out: Path, draws: int, seed: int, beetles: int, ex, progress=None) 
         if row.get("config_digest") != draw_config(row["theta"], row["index"], beetles).digest():
             raise ValueError(
                 f"{path}: draw {row['index']} was simulated under another configuration (another --beetles, "
-                "decision clock, prior or beetle-sim version): give this bank a new --out"
+                "decision clock, beetle-sim version or model files, such as the prior profile's values): "
+                "give this bank a new --out"
             )
     path.write_text("".join(jsonio.dumps(r) + "\n" for r in done))  # drop a cut last line
     have = {r["index"] for r in done}

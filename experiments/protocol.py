@@ -103,9 +103,12 @@ class SweepConfig:
         return asdict(self)
 
     def digest(self) -> str:
-        from beetle_sim import __version__
+        """What a record or bank line written under this configuration carries: the
+        configuration, beetle-sim's version and its model files (the profiles' values among
+        them), so that a run resumes only under the simulator that began it."""
+        from beetle_sim.executor import fingerprint
 
-        text = json.dumps({"config": self.to_dict(), "version": __version__}, sort_keys=True)
+        text = json.dumps({"config": self.to_dict(), **fingerprint()}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

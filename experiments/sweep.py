@@ -69,8 +69,9 @@ def read_records(path: Path, beetle: int | None = None, digest: str | None = Non
             )
         if digest is not None and record.get("config_digest") != digest:
             raise ValueError(
-                f"{where}: written by another configuration or version (digest {record.get('config_digest')}, "
-                f"this sweep {digest}): rerun with the arguments of that sweep, or choose another --out"
+                f"{where}: written by another configuration, version or set of model files "
+                f"(digest {record.get('config_digest')}, this sweep {digest}): rerun with the arguments of that "
+                "sweep, or choose another --out"
             )
         records.append(record)
     return records

@@ -44,6 +44,18 @@ def test_a_bank_begun_under_another_configuration_is_refused(tmp_path):
     assert cb.run_bank(tmp_path, 1, 0, 19, ex=None) == [row]  # the same simulator resumes
 
 
+def test_a_bank_begun_under_another_prior_profile_is_refused(tmp_path, monkeypatch):
+    from beetle_sim import executor
+
+    theta = cb.prior_draws(0, 1)[0]
+    row = {"index": 0, "theta": theta, "stats": {}, "config_digest": cb.draw_config(theta, 0, 19).digest()}
+    (tmp_path / "bank.jsonl").write_text(json.dumps(row) + "\n")
+    changed = {**executor.fingerprint(), "assets_sha256": "0" * 64}  # e.g. prior.json edited since
+    monkeypatch.setattr(executor, "fingerprint", lambda: changed)
+    with pytest.raises(ValueError, match="model files, such as the prior profile's values"):
+        cb.run_bank(tmp_path, 1, 0, 19, ex=None)
+
+
 def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeypatch):
     seen = {}
 
