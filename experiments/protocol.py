@@ -7,6 +7,7 @@ a 5-minute rest before every trial after a beetle's first, its attenuation carri
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -25,7 +26,8 @@ from beetle_sim.envs.task import (
     TRIALS_PER_BEETLE,
     UNILATERAL_LIMIT,
 )
-from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES
+from beetle_sim.model_files import assets_dir
+from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES, load_profile
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
 from beetle_sim.walker import window_speed
 
@@ -104,12 +106,30 @@ class SweepConfig:
 
     def digest(self) -> str:
         """What a record or bank line written under this configuration carries: the
-        configuration, beetle-sim's version and its model files (the profiles' values among
-        them), so that a run resumes only under the simulator that began it."""
-        from beetle_sim.executor import fingerprint
+        configuration, beetle-sim's version, the values of its profile and the model files the
+        simulation loads, so that a run resumes only under the simulator that began it."""
+        from beetle_sim import __version__
 
-        text = json.dumps({"config": self.to_dict(), **fingerprint()}, sort_keys=True)
+        profile = load_profile(self.profile)
+        simulator = {"version": __version__, "model_files": model_files_sha256()}
+        simulator["profile"] = {"overrides": profile.overrides, "capture": profile.capture}
+        text = json.dumps({"config": self.to_dict(), **simulator}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+SIMULATION_FILES = ("beetle.xml", "scene.xml", "drive_map.json", "response_fit.json")
+"""The model files every simulation loads (the body, its drive map and the response fit); the
+profiles enter a digest by their values, a policy by its file's hash, and the paper's tables and
+the calibration targets are read by the analysis, not the simulation."""
+
+
+@functools.cache
+def model_files_sha256() -> str:
+    """SHA-256 of ``SIMULATION_FILES``."""
+    digest = hashlib.sha256()
+    for name in SIMULATION_FILES:
+        digest.update(name.encode() + b"\0" + (assets_dir() / name).read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 @dataclass(frozen=True)

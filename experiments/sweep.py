@@ -69,7 +69,7 @@ def read_records(path: Path, beetle: int | None = None, digest: str | None = Non
             )
         if digest is not None and record.get("config_digest") != digest:
             raise ValueError(
-                f"{where}: written by another configuration, version or set of model files "
+                f"{where}: written by another configuration, version, profile or set of model files "
                 f"(digest {record.get('config_digest')}, this sweep {digest}): rerun with the arguments of that "
                 "sweep, or choose another --out"
             )

@@ -1,6 +1,7 @@
 """The behaviour calibration: declared data, resumable bank, held-out rows never seen."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -45,13 +46,21 @@ def test_a_bank_begun_under_another_configuration_is_refused(tmp_path):
 
 
 def test_a_bank_begun_under_another_prior_profile_is_refused(tmp_path, monkeypatch):
-    from beetle_sim import executor
+    from beetle_sim.experiments import protocol
 
     theta = cb.prior_draws(0, 1)[0]
     row = {"index": 0, "theta": theta, "stats": {}, "config_digest": cb.draw_config(theta, 0, 19).digest()}
     (tmp_path / "bank.jsonl").write_text(json.dumps(row) + "\n")
-    changed = {**executor.fingerprint(), "assets_sha256": "0" * 64}  # e.g. prior.json edited since
-    monkeypatch.setattr(executor, "fingerprint", lambda: changed)
+    original = protocol.load_profile
+
+    def profiles(edited: str):
+        """load_profile, with profile ``edited`` holding one value more than its file's."""
+        changed = replace(original(edited), overrides={**original(edited).overrides, "freeze_deep_fraction": 0.4})
+        return lambda name: changed if name == edited else original(name)
+
+    monkeypatch.setattr(protocol, "load_profile", profiles("calibrated"))  # another calibration installed
+    assert cb.run_bank(tmp_path, 1, 0, 19, ex=None) == [row]  # the bank simulates the prior: it resumes
+    monkeypatch.setattr(protocol, "load_profile", profiles("prior"))  # prior.json edited since
     with pytest.raises(ValueError, match="model files, such as the prior profile's values"):
         cb.run_bank(tmp_path, 1, 0, 19, ex=None)
 

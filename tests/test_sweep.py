@@ -302,15 +302,14 @@ def test_records_of_another_configuration_are_refused_without_the_metadata(tmp_p
 
 
 def test_records_written_under_other_model_files_are_refused(tmp_path, capsys, monkeypatch):
-    from beetle_sim import executor
+    from beetle_sim.experiments import protocol
 
     out = tmp_path / "sweep"
     main([*TINY, "--out", str(out)])
-    (out / "sweep.json").unlink()  # the records alone must say it: a profile's values changed since
-    changed = {**executor.fingerprint(), "assets_sha256": "0" * 64}
-    monkeypatch.setattr(executor, "fingerprint", lambda: changed)
+    (out / "sweep.json").unlink()  # the records alone must say it: the response was refitted since
+    monkeypatch.setattr(protocol, "model_files_sha256", lambda: "0" * 64)
     err = _refusal(capsys, [*TINY, "--out", str(out)])
-    assert f"{record_file(out, 0)}:1" in err and "set of model files" in err
+    assert f"{record_file(out, 0)}:1" in err and "profile or set of model files" in err
 
 
 def test_a_bad_line_mid_file_is_refused_not_dropped_with_what_follows(tmp_path, capsys):
