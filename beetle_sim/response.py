@@ -159,11 +159,12 @@ class ResponseParams:
     """Log-SD of the (lognormal, heavy-tailed) freeze lengths; bracket 0.5-2 (the lines differ 20-fold)."""
     freeze_wake_probability: float = 1.0
     """Chance that a stimulus ends a freeze that is not deep (and is answered); otherwise it meets
-    no response. Bracket 0.1-0.8: stimulating a halted cyborg cockroach cut its stop time by 78 % (literature.md)."""
+    no response. Bracket 0.1-0.8: stimulating a halted cyborg cockroach cut its stop time by 78 %
+    (literature.md)."""
     freeze_deep_fraction: float = 0.0
     """Share of freezes that no stimulus ends (0: every freeze can be woken): the beetle answers
-    nothing until the bout's own end, "immobility with stimulation" (Tran-Ngoc et al. 2023), the
-    one failure that can run a trial to its 5-minute time-out. Assumption, bracket 0-0.5:
+    nothing until the bout's own end, "immobility with stimulation" (Tran-Ngoc et al. 2023), a
+    failure that can run a trial to its 5-minute time-out. Assumption, bracket 0-0.5:
     stimulating halted cyborg cockroaches left ~22 % of their stop time (literature.md), which a
     per-stimulus wake-up at ``freeze_wake_probability`` alone cannot leave."""
     activity_log_sd: float = 0.0
@@ -696,8 +697,8 @@ class ResponseModel:
 
     def _answered(self, rows: np.ndarray, antenna: np.ndarray) -> np.ndarray:
         """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not; never
-        from a deep freeze), an escaping one answers none; a response may miss, or an antenna stimulus stop the beetle
-        instead (then it pauses)."""
+        from a deep freeze), an escaping one answers none; a response may miss, or an antenna
+        stimulus stop the beetle instead (then it pauses)."""
         p = self.params
         u = np.array([self._streams[k][5].random(2) for k in rows]).reshape(len(rows), 2)
         fatigue = self.fatigue(rows)
