@@ -23,7 +23,6 @@ the model files (:func:`fingerprint`); a worker that differs is refused with bot
 from __future__ import annotations
 
 import functools
-import hashlib
 import inspect
 import os
 import socket
@@ -45,13 +44,14 @@ EMBEDDED_SYSTEM_CONFIG = {
 def fingerprint() -> dict:
     """This process's beetle-sim: its version and the SHA-256 of every model file it loads."""
     from beetle_sim import __version__
-    from beetle_sim.model_files import assets_dir
+    from beetle_sim.model_files import assets_dir, files_sha256
 
     root = assets_dir()
-    digest = hashlib.sha256()
-    for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
-    return {"version": __version__, "assets_sha256": digest.hexdigest()}
+    paths = sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    return {
+        "version": __version__,
+        "assets_sha256": files_sha256(root, [p.relative_to(root).as_posix() for p in paths]),
+    }
 
 
 class EnvironmentMismatch(ValueError):

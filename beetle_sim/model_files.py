@@ -7,6 +7,8 @@ build-assets`` rewrites them; ``tests/test_body.py`` fails when they drift from 
 
 from __future__ import annotations
 
+import functools
+import hashlib
 from importlib.resources import files
 from pathlib import Path
 
@@ -15,11 +17,29 @@ import mujoco
 from beetle_sim.body import build_beetle_spec, build_scene_spec
 
 MODEL_FILES = {"beetle.xml": build_beetle_spec, "scene.xml": build_scene_spec}
+SIMULATION_FILES = ("beetle.xml", "scene.xml", "drive_map.json", "response_fit.json")
+"""The assets every simulation loads (the body, its drive map and the response fit). A run's
+digest takes these and its own profile's values; the paper's tables and the calibration targets
+are read by the analysis, not the simulation, and a policy enters by its file's hash."""
 
 
 def assets_dir() -> Path:
     """The installed ``beetle_sim.assets`` folder (the repository's ``assets/`` when editable)."""
     return Path(str(files("beetle_sim.assets")))
+
+
+def files_sha256(root: Path, names) -> str:
+    """SHA-256 over files under ``root``, each as its relative name and its bytes, in order."""
+    digest = hashlib.sha256()
+    for name in names:
+        digest.update(str(name).encode() + b"\0" + (root / name).read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+@functools.cache
+def simulation_files_sha256() -> str:
+    """SHA-256 of ``SIMULATION_FILES``."""
+    return files_sha256(assets_dir(), SIMULATION_FILES)
 
 
 def export_xml() -> dict[str, str]:

@@ -55,11 +55,11 @@ class MocapParams:
 
 def load_capture_params(profile: str | None = None, **overrides) -> MocapParams:
     """The capture model: the defaults, the ``profile``'s capture values, then ``overrides``."""
-    from dataclasses import fields, replace
+    from dataclasses import replace
 
-    from beetle_sim.profiles import DEFAULT_PROFILE, load_profile
+    from beetle_sim.profiles import DEFAULT_PROFILE, load_profile, model_field_names
 
-    unknown = set(overrides) - {f.name for f in fields(MocapParams)}
+    unknown = set(overrides) - model_field_names()[1]
     if unknown:
         raise ValueError(f"unknown MocapParams fields {sorted(unknown)}")
     return replace(MocapParams(), **{**load_profile(profile or DEFAULT_PROFILE).capture, **overrides})

@@ -7,7 +7,6 @@ a 5-minute rest before every trial after a beetle's first, its attenuation carri
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import math
@@ -26,7 +25,7 @@ from beetle_sim.envs.task import (
     TRIALS_PER_BEETLE,
     UNILATERAL_LIMIT,
 )
-from beetle_sim.model_files import assets_dir
+from beetle_sim.model_files import simulation_files_sha256
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES, load_profile
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
 from beetle_sim.walker import window_speed
@@ -111,25 +110,10 @@ class SweepConfig:
         from beetle_sim import __version__
 
         profile = load_profile(self.profile)
-        simulator = {"version": __version__, "model_files": model_files_sha256()}
+        simulator = {"version": __version__, "model_files": simulation_files_sha256()}
         simulator["profile"] = {"overrides": profile.overrides, "capture": profile.capture}
         text = json.dumps({"config": self.to_dict(), **simulator}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-SIMULATION_FILES = ("beetle.xml", "scene.xml", "drive_map.json", "response_fit.json")
-"""The model files every simulation loads (the body, its drive map and the response fit); the
-profiles enter a digest by their values, a policy by its file's hash, and the paper's tables and
-the calibration targets are read by the analysis, not the simulation."""
-
-
-@functools.cache
-def model_files_sha256() -> str:
-    """SHA-256 of ``SIMULATION_FILES``."""
-    digest = hashlib.sha256()
-    for name in SIMULATION_FILES:
-        digest.update(name.encode() + b"\0" + (assets_dir() / name).read_bytes() + b"\0")
-    return digest.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -249,6 +233,7 @@ class TrialBatch:
             action_type=action_type, decision_clock=config.decision_clock, mocap=capture,
         )  # fmt: skip
         self.slots = slots
+        self._digest = config.digest()  # every record carries it; computed once per batch
 
     def path(self, spec: TrialSpec):
         return self.task.paths[int(spec.reverse)]
@@ -336,7 +321,7 @@ class TrialBatch:
             **trial_metrics(info, self.path(spec)),
             "session_after": self.task.beetles.session.to_dict(k),
             "wall_s": wall_s,
-            "config_digest": self.config.digest(),
+            "config_digest": self._digest,
             "version": __version__,
         }
 

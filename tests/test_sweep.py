@@ -307,7 +307,7 @@ def test_records_written_under_other_model_files_are_refused(tmp_path, capsys, m
     out = tmp_path / "sweep"
     main([*TINY, "--out", str(out)])
     (out / "sweep.json").unlink()  # the records alone must say it: the response was refitted since
-    monkeypatch.setattr(protocol, "model_files_sha256", lambda: "0" * 64)
+    monkeypatch.setattr(protocol, "simulation_files_sha256", lambda: "0" * 64)
     err = _refusal(capsys, [*TINY, "--out", str(out)])
     assert f"{record_file(out, 0)}:1" in err and "profile or set of model files" in err
 
