@@ -113,6 +113,13 @@ class ResponseParams:
     in stick insects (Dürr & Ebeling 2005), spontaneous steering is faster."""
     wander_log_sd: float = 0.3
     """Assumption: beetle-to-beetle spread of the wander strength."""
+    turn_bias_sd_deg_s: float = 0.0
+    """Beetle-to-beetle SD of a lasting turning bias (deg/s, normal, mean 0; 0: none): each beetle's
+    own steering adds a constant yaw rate while it moves, which the controller must keep
+    correcting, and which answers no stimulus. Individual, lasting left-right biases in walking
+    are common in insects (locomotor handedness); no value for Z. morio is published.
+    Assumption, bracket 0-12 deg/s: over Table S1's 0.6 s turn window a bias of b deg/s shifts a
+    turn by 0.6 b, and the table's per-bin SDs (7-17 deg) leave room for ~7 deg of it."""
     pause_rate_per_s: float = 1.0 / 40.0
     """Assumption: spontaneous stops ("stopping", Vo Doan et al. 2018) about every 40 s."""
     pause_mean_s: float = 2.0
@@ -167,6 +174,18 @@ class ResponseParams:
     failure that can run a trial to its 5-minute time-out. Assumption, bracket 0-0.5:
     stimulating halted cyborg cockroaches left ~22 % of their stop time (literature.md), which a
     per-stimulus wake-up at ``freeze_wake_probability`` alone cannot leave."""
+    elytra_feign_probability: float = 0.0
+    """Chance an elytra stimulus sets off death feigning instead of a run (0: never): the beetle
+    lies still for a bout of median ``feign_median_s`` and, as in a deep freeze, no stimulus ends
+    it; the chance grows with the session's fatigue (``failure_fatigue``). Tenebrionid death
+    feigning is a response to touch on the body (Miyatake et al. 2004: 7 % vs 86 % of
+    *Tribolium castaneum* feigned when touched, by selected line); the elytra electrodes
+    stimulate the dorsum. A feigning beetle stays within 25 deg of its target, so it keeps
+    receiving elytra stimuli and, unmoved, can reach the 5-minute time-out among the analysed
+    trials. Assumption, bracket 0-0.1 per stimulus (no rate for Z. morio is published)."""
+    feign_median_s: float = 60.0
+    """Median length of a death-feigning bout (lognormal, log-SD ``freeze_log_sd``). Bracket
+    5-120 s: selected *T. castaneum* lines feigned ~5 s and > 90 s (Miyatake et al. 2004)."""
     activity_log_sd: float = 0.0
     """Beetle-to-beetle spread (log-SD) of the freeze hazard: feigning is repeatable per individual
     and genetically correlated with locomotor activity (Miyatake et al. 2004, Krams et al. 2014).
@@ -235,6 +254,7 @@ class ResponseParams:
             "wander_yaw_sd_deg_s": (0.0, 200.0),
             "wander_tau_s": (0.01, 100.0),
             "wander_log_sd": (0.0, 3.0),
+            "turn_bias_sd_deg_s": (0.0, 200.0),
             "pause_rate_per_s": (0.0, 10.0),
             "pause_mean_s": (0.01, 600.0),
             "habituation_per_stimulus": (0.0, 0.5),
@@ -251,6 +271,8 @@ class ResponseParams:
             "freeze_log_sd": (0.0, 3.0),
             "freeze_wake_probability": (0.0, 1.0),
             "freeze_deep_fraction": (0.0, 1.0),
+            "elytra_feign_probability": (0.0, 1.0),
+            "feign_median_s": (0.1, 3600.0),
             "escape_rate_per_s": (0.0, 1.0),
             "escape_median_s": (0.1, 600.0),
             "activity_log_sd": (0.0, 3.0),
@@ -348,6 +370,8 @@ class BeetleTraits:
     habituation_per_stimulus: float
     freeze_rate_per_s: float = 0.0
     """This beetle's immobility hazard (``ResponseParams.freeze_rate_per_s`` x its activity)."""
+    turn_bias_deg_s: float = 0.0
+    """This beetle's lasting turning bias (``ResponseParams.turn_bias_sd_deg_s``)."""
 
 
 def draw_traits(params: ResponseParams, beetle_id: int, population_seed: int = 0) -> BeetleTraits:
@@ -369,6 +393,8 @@ def draw_traits(params: ResponseParams, beetle_id: int, population_seed: int = 0
         ),
         # Drawn last, so the traits above are those of a population without it.
         freeze_rate_per_s=params.freeze_rate_per_s * float(lognormal_unit(rng, params.activity_log_sd)),
+        # After the freeze hazard, so the traits above are those of a population without it.
+        turn_bias_deg_s=params.turn_bias_sd_deg_s * float(rng.standard_normal()) if params.turn_bias_sd_deg_s else 0.0,
     )
 
 
@@ -548,6 +574,7 @@ class ResponseModel:
         self.wander_sd = np.full(k, p.wander_yaw_sd_deg_s)
         self.habituation = np.full(k, p.habituation_per_stimulus)
         self.freeze_rate = np.full(k, p.freeze_rate_per_s)
+        self.turn_bias = np.zeros(k)
         self.traits: list[BeetleTraits | None] = [None] * k
         self._streams: list[tuple[np.random.Generator, ...] | None] = [None] * k
         self.time_s = np.zeros(k)
@@ -586,12 +613,14 @@ class ResponseModel:
         self.wander_sd[k] = traits.wander_yaw_sd_deg_s
         self.habituation[k] = traits.habituation_per_stimulus
         self.freeze_rate[k] = traits.freeze_rate_per_s
+        self.turn_bias[k] = traits.turn_bias_deg_s
 
     def start_trial(self, k: int, rng: np.random.Generator) -> None:
         """Start row ``k``'s trial now (its session clock), its random streams from ``rng``."""
-        # stimulus gains, speed, wander, pauses, freezes, failed responses, escapes (the first
-        # four as before the others existed: spawn's children do not depend on how many are taken)
-        streams = rng.spawn(7)
+        # stimulus gains, speed, wander, pauses, freezes, failed responses, escapes, death
+        # feigning (each as before the later ones existed: spawn's children do not depend on
+        # how many are taken)
+        streams = rng.spawn(8)
         self._streams[k] = streams
         self.trial_start_clock_s[k] = self.session.clock_s[k]
         self._speed_state[k] = float(streams[1].standard_normal())
@@ -666,6 +695,7 @@ class ResponseModel:
         z = np.array([self._streams[k][0].standard_normal() for k in rows])
         variation = lognormal_from_normal(z, intra_sd)
         answered = self._answered(rows, antenna)
+        answered &= ~self._feign(rows, antenna | ~answered)
         side = np.minimum(channels, 1)
         frequency = np.array([s.frequency_hz if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
         sign = np.array([s.turn_sign if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
@@ -714,6 +744,24 @@ class ResponseModel:
             self._paused[k] = True
             self._next_switch_s[k] = self.time_s[k] + self._pause_bout(k)
         return ~deaf & (u[:, 0] >= miss + stop)
+
+    def _feign(self, rows: np.ndarray, exempt: np.ndarray) -> np.ndarray:
+        """Which of the answered elytra stimuli on ``rows`` (not ``exempt``) set off death
+        feigning: those beetles lie still from now, deep (no stimulus ends it). Drawn from its own
+        stream, and only when feigning exists, so that without it nothing else changes."""
+        p = self.params
+        feigning = np.zeros(len(rows), dtype=bool)
+        if p.elytra_feign_probability <= 0:
+            return feigning
+        chance = np.minimum(p.elytra_feign_probability * self.fatigue(rows), 1.0)
+        for j in np.flatnonzero(~exempt):
+            k = rows[j]
+            if self._streams[k][7].random() < chance[j]:
+                feigning[j] = self._frozen[k] = self._deep[k] = True
+                self._freeze_switch_s[k] = self.time_s[k] + self._lognormal_bout(
+                    k, p.feign_median_s, p.freeze_log_sd, 7
+                )
+        return feigning
 
     def _store(self, rows, duration, yaw, speed) -> None:
         if np.any(self._ev_n[rows] >= self._slots):
@@ -817,6 +865,8 @@ class ResponseModel:
         moving = np.where(escaping, 1.0, walking * activity)
         speed = self.free_speed[rows, None] * np.maximum(1.0 + p.speed_fluctuation * speed_noise, 0.0) * moving
         yaw = self.wander_sd[rows, None] * wander * moving
+        if p.turn_bias_sd_deg_s > 0:  # the beetle's own lasting bias, while it moves
+            yaw = yaw + self.turn_bias[rows, None] * moving
         induced = np.zeros((m, n))
         # Responses still acting at the first step, oldest first; each slot one kind of response.
         ev_time, ev_dur = self._ev_time[rows], self._ev_dur[rows]

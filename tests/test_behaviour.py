@@ -97,6 +97,50 @@ def test_a_deep_freeze_outlasts_every_stimulus_and_ends_on_its_own(params):
     assert np.all(model.deliver(rows, [AntennaStimulus("right", 30.0)] * 400)[0] > 0.0)
 
 
+def test_an_elytra_stimulus_can_set_off_death_feigning_that_no_stimulus_ends(params):
+    p = replace(params, elytra_miss_probability=0.0, freeze_wake_probability=1.0, freeze_log_sd=0.1)
+    model = _model(replace(p, elytra_feign_probability=0.3, feign_median_s=20.0), rows=400)
+    rows = np.arange(400)
+    _, thrust = model.deliver(rows, [ElytraStimulus()] * 400)
+    feigning = model._frozen.copy()
+    n = 400  # a 4-SD binomial band around 30 %, and no thrust from a feigning beetle
+    assert abs(feigning.mean() - 0.3) < 4 * np.sqrt(0.3 * 0.7 / n)
+    assert np.all(thrust[feigning] == 0.0) and np.all(thrust[~feigning] > 0.0)
+    _, speed = model.advance(rows, np.full(400, 500))
+    assert np.all(speed[feigning] == 0.0) and np.all(speed[~feigning, -1] > 0.0)
+    model.params = replace(model.params, elytra_feign_probability=0.0)  # no new bouts from here on
+    for _ in range(5):  # stimuli on either channel, each of which would wake a shallow freeze
+        yaw, _ = model.deliver(rows, [AntennaStimulus("right", 30.0)] * 400)
+        assert np.all(yaw[feigning] == 0.0) and np.all(yaw[~feigning] > 0.0)
+        model.advance(rows, np.full(400, 500))
+    model.advance(rows, np.full(400, 15_000))  # 36 s in all: the ~20 s bouts have ended
+    assert not model._frozen.any()
+    assert np.all(model.deliver(rows, [AntennaStimulus("right", 30.0)] * 400)[0] > 0.0)
+    antenna = _model(replace(p, elytra_feign_probability=1.0), rows=50)
+    antenna.deliver(np.arange(50), [AntennaStimulus("left", 20.0)] * 50)
+    assert not antenna._frozen.any()  # antenna stimuli steer; only the elytra set it off
+
+
+def test_each_beetle_keeps_its_own_turning_bias_while_it_moves_and_not_when_it_stands(params):
+    p = replace(params, turn_bias_sd_deg_s=6.0, rest_activity=0.5, run_tau_s=1.0)
+    biases = np.array([draw_traits(p, b).turn_bias_deg_s for b in range(2000)])
+    assert abs(biases.mean()) < 4 * 6.0 / np.sqrt(2000) and abs(biases.std() / 6.0 - 1) < 0.1
+    assert draw_traits(p, 7) == draw_traits(p, 7) and draw_traits(p, 7) != draw_traits(p, 8)
+    # the traits drawn before it are those of a population without it
+    assert replace(draw_traits(p, 7), turn_bias_deg_s=0.0) == draw_traits(params, 7)
+    model = _model(p, rows=3)
+    rows = np.arange(3)
+    yaw, speed = model.advance(rows, np.full(3, 5000))  # no wander: the yaw is the bias x activity
+    activity = speed / model.free_speed[:, None]
+    np.testing.assert_allclose(yaw, model.turn_bias[:, None] * activity, rtol=1e-12, atol=1e-12)
+    assert np.all(np.abs(yaw[:, -1]) > 0.45 * np.abs(model.turn_bias))  # still turning at rest activity
+    model._frozen[:] = True
+    model._freeze_switch_s[:] = np.inf
+    yaw, _ = model.advance(rows, np.full(3, 500))
+    assert np.all(yaw == 0.0)  # a beetle that stands does not turn
+    assert not _model(params, rows=3).turn_bias.any()
+
+
 def test_freezes_grow_more_likely_as_the_session_attenuates(params):
     p = replace(params, freeze_rate_per_s=0.01, failure_fatigue=5.0)
     model = _model(p)
