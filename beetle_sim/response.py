@@ -391,10 +391,10 @@ def draw_traits(params: ResponseParams, beetle_id: int, population_seed: int = 0
         habituation_per_stimulus=min(
             0.5, params.habituation_per_stimulus * float(lognormal_unit(rng, params.habituation_log_sd))
         ),
-        # Drawn last, so the traits above are those of a population without it.
+        # Drawn last, in the order they were added, so the traits above each are those of a
+        # population without it.
         freeze_rate_per_s=params.freeze_rate_per_s * float(lognormal_unit(rng, params.activity_log_sd)),
-        # After the freeze hazard, so the traits above are those of a population without it.
-        turn_bias_deg_s=params.turn_bias_sd_deg_s * float(rng.standard_normal()) if params.turn_bias_sd_deg_s else 0.0,
+        turn_bias_deg_s=params.turn_bias_sd_deg_s * float(rng.standard_normal()),
     )
 
 
@@ -687,6 +687,7 @@ class ResponseModel:
             rows, channels, self.trial_start_clock_s[rows] + self.time_s[rows], p, self.habituation[rows]
         )
         antenna = channels < 2
+        fatigue = self.fatigue(rows)  # after the registration: the attenuation it leaves
         intra_sd = np.where(
             antenna,
             math.sqrt(1.0 - p.inter_beetle_fraction) * np.asarray(p.gain_log_sd)[np.minimum(channels, 1)],
@@ -694,8 +695,8 @@ class ResponseModel:
         )
         z = np.array([self._streams[k][0].standard_normal() for k in rows])
         variation = lognormal_from_normal(z, intra_sd)
-        answered = self._answered(rows, antenna)
-        answered &= ~self._feign(rows, antenna | ~answered)
+        answered = self._answered(rows, antenna, fatigue)
+        answered &= ~self._feign(rows, ~antenna & answered, fatigue)
         side = np.minimum(channels, 1)
         frequency = np.array([s.frequency_hz if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
         sign = np.array([s.turn_sign if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
@@ -716,7 +717,6 @@ class ResponseModel:
         for k in woken:  # an answered stimulus startles a resting beetle into walking
             self._paused[k] = False
             self._next_switch_s[k] = self.time_s[k] + self._walking_bout(k)
-        fatigue = self.fatigue(rows)
         for j in np.flatnonzero(~self._frozen[rows]):  # the session's fatigue moved the freeze hazard
             k = rows[j]
             self._freeze_switch_s[k] = self.time_s[k] + self._mobile_bout(k, fatigue[j])
@@ -725,13 +725,12 @@ class ResponseModel:
             self._escape_switch_s[k] = self.time_s[k] + self._calm_bout(k, fatigue[j])
         return yaw, speed
 
-    def _answered(self, rows: np.ndarray, antenna: np.ndarray) -> np.ndarray:
+    def _answered(self, rows: np.ndarray, antenna: np.ndarray, fatigue: np.ndarray) -> np.ndarray:
         """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not; never
         from a deep freeze), an escaping one answers none; a response may miss, or an antenna
-        stimulus stop the beetle instead (then it pauses)."""
+        stimulus stop the beetle instead (then it pauses). ``fatigue``: the rows' ``fatigue``."""
         p = self.params
         u = np.array([self._streams[k][5].random(2) for k in rows]).reshape(len(rows), 2)
-        fatigue = self.fatigue(rows)
         miss = np.minimum(np.where(antenna, p.antenna_miss_probability, p.elytra_miss_probability) * fatigue, 1.0)
         stop = np.where(antenna, np.minimum(p.antenna_stop_probability * fatigue, 1.0 - miss), 0.0)
         frozen = self._frozen[rows]
@@ -745,16 +744,16 @@ class ResponseModel:
             self._next_switch_s[k] = self.time_s[k] + self._pause_bout(k)
         return ~deaf & (u[:, 0] >= miss + stop)
 
-    def _feign(self, rows: np.ndarray, exempt: np.ndarray) -> np.ndarray:
-        """Which of the answered elytra stimuli on ``rows`` (not ``exempt``) set off death
+    def _feign(self, rows: np.ndarray, eligible: np.ndarray, fatigue: np.ndarray) -> np.ndarray:
+        """Which of the ``eligible`` stimuli on ``rows`` (the answered elytra ones) set off death
         feigning: those beetles lie still from now, deep (no stimulus ends it). Drawn from its own
         stream, and only when feigning exists, so that without it nothing else changes."""
         p = self.params
         feigning = np.zeros(len(rows), dtype=bool)
         if p.elytra_feign_probability <= 0:
             return feigning
-        chance = np.minimum(p.elytra_feign_probability * self.fatigue(rows), 1.0)
-        for j in np.flatnonzero(~exempt):
+        chance = np.minimum(p.elytra_feign_probability * fatigue, 1.0)
+        for j in np.flatnonzero(eligible):
             k = rows[j]
             if self._streams[k][7].random() < chance[j]:
                 feigning[j] = self._frozen[k] = self._deep[k] = True
