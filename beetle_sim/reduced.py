@@ -6,7 +6,8 @@ projected onto the drive map's diamond, and from the drive to the steady speed a
 physics body reached at that drive in calibration (linear interpolation of ``beetle-sim
 calibrate``'s rollouts, mirrored). That composition is tabulated once over desired motion
 (``MOTION_SPEEDS_MM_S`` x ``MOTION_YAWS_DEG_S``, read bilinearly: the one drive -> motion lookup
-of the backend); the body follows it with the gait's own amplitude time constant and the pose
+of the backend); the body follows it with the gait's own amplitude time constant (a growing yaw
+rate with a slower onset lag measured against the physics, ``YAW_ONSET_TAU_S``) and the pose
 integrates that planar motion. The response model, the session state, the drive map and the
 motion-capture model are the physics backend's, so the two share every fitted part. It is an
 explicitly named extra backend, validated against the physics (``tests/test_reduced.py``,
@@ -25,15 +26,24 @@ from beetle_sim.anatomy import Anatomy
 from beetle_sim.bodies import BodyMotion
 from beetle_sim.drive_map import DriveMap, project_to_diamond
 from beetle_sim.gait import GaitParams
-from beetle_sim.validation import check_count
+from beetle_sim.validation import check_count, check_range
 
 REDUCED_DT_S = 0.01
 """The reduced body's step: the capture rate (100 Hz, 2.4), 5x the physics step. The map gives
 steady motion, so the step only sets how finely the response kernels (27 ms rise) and the pose
-are sampled: Table S1's mean turn comes out 1.4 % larger than at 2 ms (16 beetles). The reduced
-body turns ~6 % more than the physics in all (~4.5 % without that), the physics' transient yaw
-lag being absent from a steady-state map; tests/test_reduced.py and ``beetle-sim
+are sampled: Table S1's mean turn comes out 1.4 % larger than at 2 ms (16 beetles). Without
+``YAW_ONSET_TAU_S`` the reduced body turned ~6 % more than the physics, the physics' later yaw
+onset being absent from a steady-state map; tests/test_reduced.py and ``beetle-sim
 validate-reduced`` hold the agreement at this step."""
+YAW_ONSET_TAU_S = 0.08
+"""Time constant of the lag a growing yaw rate follows on top of the gait's amplitude lag (a
+falling one follows the amplitude lag alone). Measured against the physics, not biological: under
+a stimulus train the MuJoCo body's yaw rate rises later than the steady-state map followed by the
+amplitude lag predicts and falls as fast, so it turns ~6.5 % less per stimulus in the
+characterisation at both a 0.6 s and a 1.5 s window, while its free wander (small, slow) is
+realised alike (``docs/measured.md``, stop 25). 0 turns the onset lag off. Chosen against the
+physics characterisation (30 beetles, s1; 0.07-0.1 s tried): at 0.08 s the physics turns 1.001
+times the reduced body at the 0.6 s window and 0.994 times at 1.5 s (0.935 and 0.936 without)."""
 MOTION_SPEEDS_MM_S = np.arange(0.0, 200.0 + 1e-9, 1.0)
 MOTION_YAWS_DEG_S = np.arange(-400.0, 400.0 + 1e-9, 2.0)
 """The table's grid, 1 mm/s x 2 deg/s; desired motion beyond it is clamped to its edge (the
@@ -56,6 +66,7 @@ class ReducedBody:
         gait: GaitParams | None = None,
         anatomy: Anatomy | None = None,
         num_bodies: int = 1,
+        yaw_onset_tau_s: float = YAW_ONSET_TAU_S,
     ):
         grid = drive_map.meta.get("grid")
         if not grid:
@@ -77,9 +88,13 @@ class ReducedBody:
         self._cells_per_speed = t.shape[1] - 1
         self.dt = float(dt)
         self._keep = math.exp(-(gait or GaitParams()).amplitude_rate * self.dt)
+        self.yaw_onset_tau_s = check_range("yaw_onset_tau_s", yaw_onset_tau_s, 0.0, 1.0)
+        self._onset_keep = math.exp(-self.dt / self.yaw_onset_tau_s) if self.yaw_onset_tau_s > 0 else 0.0
         self._height = (anatomy or Anatomy()).stand_height_mm
         self.pose = np.zeros((self.num_bodies, 3))  # x, y (mm), heading (rad, unwrapped)
         self.motion = np.zeros((self.num_bodies, 2))  # speed mm/s, yaw rate deg/s
+        self._lagged = np.zeros((self.num_bodies, 2))  # the gait's amplitude lag, both components
+        self._onset = np.zeros(self.num_bodies)  # the slower lag a growing yaw rate follows
         self.unstable_bodies = np.zeros(self.num_bodies, dtype=bool)
 
     @property
@@ -90,7 +105,7 @@ class ReducedBody:
     def reset(self, seed: int | None = None, xy_mm=None, heading_rad: float = 0.0, index: int = 0) -> None:
         x, y = (0.0, 0.0) if xy_mm is None else (float(xy_mm[0]), float(xy_mm[1]))
         self.pose[index] = x, y, float(heading_rad)
-        self.motion[index] = 0.0
+        self.motion[index] = self._lagged[index] = self._onset[index] = 0.0
 
     def steady_motion(self, forward, turn) -> np.ndarray:
         """(n, 2) steady speed (mm/s) and yaw rate (deg/s) the physics reached at these drives."""
@@ -128,8 +143,18 @@ class ReducedBody:
         keep = self._keep
         # The body follows the drive with the gait's amplitude lag: speed and yaw rate of every
         # row filtered in one call, (2, m, n) along the steps.
-        lagged, _ = lfilter([1 - keep], [1, -keep], steady, axis=2, zi=(keep * self.motion[rows].T)[..., None])
+        lagged, _ = lfilter([1 - keep], [1, -keep], steady, axis=2, zi=(keep * self._lagged[rows].T)[..., None])
         motion = np.moveaxis(lagged, 0, -1)
+        self._lagged[rows] = motion[np.arange(m), steps - 1]
+        if self._onset_keep > 0:
+            # A growing yaw rate is realised later than the amplitude lag alone would (the
+            # physics turns only as its stance legs swing round); a falling one is not held back.
+            c = self._onset_keep
+            onset, _ = lfilter([1 - c], [1, -c], steady[1], axis=1, zi=(c * self._onset[rows])[:, None])
+            self._onset[rows] = onset[np.arange(m), steps - 1]
+            fast = motion[..., 1]
+            slower = (onset * fast > 0) & (np.abs(onset) < np.abs(fast))
+            motion[..., 1] = np.where(slower, onset, fast)
         heading = self.pose[rows, 2:3] + np.cumsum(np.radians(motion[..., 1]) * self.dt, axis=1)
         x = self.pose[rows, 0:1] + np.cumsum(motion[..., 0] * np.cos(heading) * self.dt, axis=1)
         y = self.pose[rows, 1:2] + np.cumsum(motion[..., 0] * np.sin(heading) * self.dt, axis=1)

@@ -1,10 +1,14 @@
 """``beetle-sim validate-reduced``: the reduced backend against the physics, on the same beetles.
 
-Two checks, each run on both backends with the same beetles, seeds and protocol:
+Two checks, each run on both backends with the same beetles (``--profile``), seeds and protocol:
 
 1. the replication sweep with the paper's P-controller (all nine Kp x t_update pairs): success
    rate over analysed trials within ``SUCCESS_TOLERANCE_PP`` percentage points, overall and per
-   t_update, and the mean tracking error of successful trials within ``TRACKING_TOLERANCE``;
+   t_update, the mean tracking error of successful trials within ``TRACKING_TOLERANCE``, and two
+   measures the behaviour calibration fits on the reduced backend: the unilateral exclusions
+   within two binomial standard errors of a difference of two counts
+   (``unilateral_tolerance``), and the mean turning angle of the analysed Kp 0.5 navigations
+   (Table S1 as the paper measured it, pooled) within ``NAVIGATION_TURN_TOLERANCE``;
 2. the Table S1 characterisation: every cell's mean turning angle within
    ``TABLE_S1_MEAN_TOLERANCE_DEG`` of the physics one and its SD within ``TABLE_S1_SD_TOLERANCE``,
    and the elytra speed gain within ``ELYTRA_TOLERANCE``.
@@ -26,15 +30,20 @@ from beetle_sim import jsonio
 from beetle_sim.beetle import make_beetle
 from beetle_sim.characterization import CharacterizationProtocol, run_characterization
 from beetle_sim.experiments.comparison import summarize
-from beetle_sim.experiments.options import add_seed, add_workers, bounded_int, executor, output_folder
+from beetle_sim.experiments.options import add_profile, add_seed, add_workers, bounded_int, executor, output_folder
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
+from beetle_sim.experiments.responses import TABLE_S1_KP
 from beetle_sim.experiments.sweep import one_sweep
+from beetle_sim.response import load_response_params
+from beetle_sim.stimuli import turn_sign
 
 SUCCESS_TOLERANCE_PP = 10.0
 """Overall success rates within 10 points; per t_update 15 (fewer trials)."""
 SUCCESS_TOLERANCE_PER_T_PP = 15.0
 TRACKING_TOLERANCE = 0.25
 """Mean tracking error within 25 % of the physics one."""
+NAVIGATION_TURN_TOLERANCE = 0.10
+"""Pooled over ~1,500 stimuli per backend (SD ~15 deg): ~3 % of sampling error on each mean."""
 TABLE_S1_MEAN_TOLERANCE_DEG = 2.5
 TABLE_S1_SD_TOLERANCE = 0.35
 ELYTRA_TOLERANCE = 0.20
@@ -52,6 +61,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     )
     add_workers(p)
     add_seed(p)
+    add_profile(p)
     p.add_argument("--out", type=output_folder, default=Path("out/validate_reduced"))
     p.set_defaults(run=run)
 
@@ -78,7 +88,38 @@ def sweep_checks(physics: list[dict], reduced: list[dict]) -> list[dict]:
             f"within {100 * TRACKING_TOLERANCE:.0f} %",
         )
     )
+    a, b = (sum(rec["exclusion"] == "unilateral" for rec in records) for records in (physics, reduced))
+    tol = unilateral_tolerance(a, len(physics))
+    checks.append(_check("unilateral exclusions (trials)", a, b, abs(a - b) <= tol, f"within {tol:.0f} trials"))
+    a, b = navigation_turn(physics), navigation_turn(reduced)
+    checks.append(
+        _check(
+            f"turning angle deg, analysed Kp {TABLE_S1_KP:g} navigations",
+            a,
+            b,
+            abs(b / a - 1) <= NAVIGATION_TURN_TOLERANCE,
+            f"within {100 * NAVIGATION_TURN_TOLERANCE:.0f} %",
+        )
+    )
     return checks
+
+
+def unilateral_tolerance(count: int, trials: int) -> float:
+    """Two standard errors of the difference of two binomial counts at the physics' rate (at
+    least one trial)."""
+    p = count / trials
+    return max(1.0, 2.0 * float(np.sqrt(2.0 * trials * p * (1.0 - p))))
+
+
+def navigation_turn(records: list[dict], kp: float = TABLE_S1_KP) -> float:
+    """Mean turning angle in the stimulated direction over the analysed navigations of ``kp``."""
+    turns = [
+        turn_sign(side) * angle
+        for r in records
+        if r["kp"] == kp and not r["excluded"]
+        for side, angle in zip(r["turn_sides"], r["turning_angles_deg"], strict=False)
+    ]
+    return float(np.mean(turns)) if turns else float("nan")
 
 
 def characterization_checks(physics: dict, reduced: dict) -> list[dict]:
@@ -112,10 +153,11 @@ def characterization_checks(physics: dict, reduced: dict) -> list[dict]:
     return checks
 
 
-def characterize(backend: str, beetles: int, seed: int, ex) -> dict:
+def characterize(backend: str, beetles: int, seed: int, ex, profile: str = "s1") -> dict:
     protocol = CharacterizationProtocol(beetles=beetles)
     started = time.perf_counter()
-    result = run_characterization(protocol, make_beetle(backend), 0, seed, ex)
+    beetle = make_beetle(backend, 0, load_response_params(profile=profile))
+    result = run_characterization(protocol, beetle, 0, seed, ex)
     return {
         "table_s1": result.table_s1(protocol.outlier_sd),
         "elytra_gain_mm_s": float(np.mean(result.elytra_gain_mm_s)),
@@ -124,13 +166,14 @@ def characterize(backend: str, beetles: int, seed: int, ex) -> dict:
     }
 
 
-def validation_md(checks: list[dict], timing: dict) -> str:
+def validation_md(checks: list[dict], timing: dict, profile: str = "s1") -> str:
     passed = sum(c["holds"] for c in checks)
     lines = [
         "# The reduced backend against the physics",
         "",
-        f"{passed} of {len(checks)} checks hold. Same beetles, seeds and protocols on both backends "
-        "(`beetle-sim validate-reduced`); tolerances are in `experiments/validate.py`.",
+        f"{passed} of {len(checks)} checks hold. Same beetles (profile `{profile}`), seeds and protocols on "
+        f"both backends (`beetle-sim validate-reduced --profile {profile}`); tolerances are in "
+        "`experiments/validate.py`.",
         "",
         "| Check | physics | reduced | target | holds |",
         "|---|---|---|---|---|",
@@ -161,13 +204,13 @@ def run(args: argparse.Namespace) -> dict:
 def _run(args: argparse.Namespace, ex) -> dict:
     sweeps, timing = {}, {}
     for backend in ("physics", "reduced"):
-        config = SweepConfig(beetles=args.beetles, seed=args.seed, backend=backend)
+        config = SweepConfig(beetles=args.beetles, seed=args.seed, backend=backend, profile=args.profile)
         started = time.perf_counter()
         records, info = one_sweep(config, args.out / f"sweep_{backend}", ex)
         sweeps[backend] = records
         timing.setdefault("P-controller sweep", {})[f"{backend}_wall_s"] = time.perf_counter() - started
         timing["P-controller sweep"][f"{backend}_rtf"] = info["simulated_per_wall_s"]
-    chars = {b: characterize(b, args.characterize_beetles, args.seed, ex) for b in ("physics", "reduced")}
+    chars = {b: characterize(b, args.characterize_beetles, args.seed, ex, args.profile) for b in ("physics", "reduced")}
     timing["Table S1 characterisation"] = {
         **{f"{b}_wall_s": c["wall_s"] for b, c in chars.items()},
         **{f"{b}_rtf": c["simulated_s"] / c["wall_s"] for b, c in chars.items()},
@@ -175,13 +218,14 @@ def _run(args: argparse.Namespace, ex) -> dict:
     checks = sweep_checks(sweeps["physics"], sweeps["reduced"])
     checks += characterization_checks(chars["physics"], chars["reduced"])
     args.out.mkdir(parents=True, exist_ok=True)
-    text = validation_md(checks, timing)
+    text = validation_md(checks, timing, args.profile)
     (args.out / "validation.md").write_text(text)
     result = {
         "checks": checks,
         "passed": sum(c["holds"] for c in checks),
         "total": len(checks),
         "all_hold": all(c["holds"] for c in checks),
+        "profile": args.profile,
         "timing": timing,
     }
     (args.out / "validation.json").write_text(jsonio.dumps(result, indent=1) + "\n")

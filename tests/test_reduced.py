@@ -58,3 +58,62 @@ def test_reduced_backend_reproduces_the_physics_table_s1():
     deltas = [abs(c["reduced"] - c["physics"]) for c in means]
     assert max(deltas) <= 3.0 and np.mean(deltas) <= 2.0, deltas
     assert all(c["holds"] for c in checks if "SD" in c["check"] or "elytra" in c["check"])
+
+
+def test_the_reduced_body_realises_a_growing_yaw_rate_later_and_a_falling_one_as_fast():
+    """A yaw step up and back down, beside a speed step: with the onset lag the yaw rate rises
+    behind the amplitude lag the speed follows and falls with it; without it (0) both follow the
+    amplitude lag alone; the steady rate is the map's either way; a bad time constant is refused."""
+    from beetle_sim.drive_map import load_drive_map
+    from beetle_sim.reduced import YAW_ONSET_TAU_S, ReducedBody
+
+    drive_map = load_drive_map()
+    n = 100  # 1 s at the 10 ms step
+
+    def realised(tau: float, yaw: np.ndarray) -> np.ndarray:
+        body = ReducedBody(drive_map, yaw_onset_tau_s=tau)
+        speed = np.full((1, n), 20.0)
+        body.start_move([0], speed, np.zeros((1, n)), np.array([n]))()  # walking straight
+        heading = []
+        for k in range(n):  # one step at a time: the realised rate is the heading's increment
+            before = body.pose[0, 2]
+            body.start_move([0], speed[:, :1], yaw[None, k : k + 1], np.array([1]))()
+            heading.append(np.degrees(body.pose[0, 2] - before) / body.dt)
+        return np.array(heading)
+
+    up = np.full(n, 80.0)
+    up[60:] = 0.0
+    fast, onset = realised(0.0, up), realised(YAW_ONSET_TAU_S, up)
+    steady = ReducedBody(drive_map).lookup(np.array(20.0), np.array(80.0))[1]
+    assert np.all(onset[:50] < fast[:50] - 1e-9) and np.all(onset <= fast + 1e-9)
+    assert abs(fast[50] - steady) < 1e-3 * abs(steady)  # the steady state is the map's
+    assert abs(onset[55] - steady) < 0.02 * abs(steady)
+    np.testing.assert_allclose(onset[70:], fast[70:], rtol=1e-6, atol=1e-9)  # the fall is not held back
+    with pytest.raises(ValueError, match=r"yaw_onset_tau_s must be in \[0.0, 1.0\], got -0.1"):
+        ReducedBody(drive_map, yaw_onset_tau_s=-0.1)
+
+
+def test_validation_compares_the_exclusions_and_the_navigation_turns_the_calibration_fits():
+    """The sweep checks ``validate-reduced`` adds for the behaviour calibration: the unilateral
+    exclusions within two binomial SEs of a difference, and the pooled turning angle of the
+    analysed Kp 0.5 navigations in the stimulated direction (left antenna: clockwise, negative)."""
+    from beetle_sim.experiments.comparison import MEASURES
+    from beetle_sim.experiments.validate import navigation_turn, sweep_checks, unilateral_tolerance
+
+    def record(kp, excluded, exclusion, sides, angles):
+        measures = {name: 10.0 for name, _ in MEASURES}
+        fields = {"t_update": 1.0, "excluded": excluded, "exclusion": exclusion, "success": True}
+        return {"kp": kp, **fields, **measures, "turn_sides": sides, "turning_angles_deg": angles}
+
+    assert unilateral_tolerance(61, 228) == pytest.approx(2 * np.sqrt(2 * 228 * (61 / 228) * (167 / 228)))
+    assert unilateral_tolerance(0, 228) == 1.0
+    kept = record(0.5, False, "", ["left", "right", "left"], [-20.0, 10.0, 5.0])
+    other_kp = record(0.25, False, "", ["right"], [90.0])
+    excluded = record(0.5, True, "unilateral", ["right"], [90.0])
+    assert navigation_turn([kept, other_kp, excluded]) == pytest.approx((20.0 + 10.0 - 5.0) / 3)
+    physics = [kept] * 6 + [excluded] * 4
+    checks = {c["check"]: c for c in sweep_checks(physics, [kept] * 10)}
+    unilateral = checks["unilateral exclusions (trials)"]
+    assert (unilateral["physics"], unilateral["reduced"]) == (4, 0)
+    assert unilateral["holds"] is (4 <= unilateral_tolerance(4, 10))
+    assert checks["turning angle deg, analysed Kp 0.5 navigations"]["holds"]
