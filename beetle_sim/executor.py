@@ -16,8 +16,9 @@ cluster needs no shared filesystem. A unit whose node dies is retried on another
 ``max_retries``) and starts again from its beginning: its items may arrive twice, identical
 (same seeds), and the caller keys them (a sweep's records by beetle and trial).
 
-Every task first checks that its worker runs the driver's beetle-sim: the version and a hash of
-the model files (:func:`fingerprint`); a worker that differs is refused with both named.
+Every task first checks that its worker runs the driver's beetle-sim: the version, a hash of its
+source and one of the model files (:func:`fingerprint`); a worker that differs is refused with
+both named.
 """
 
 from __future__ import annotations
@@ -42,24 +43,29 @@ EMBEDDED_SYSTEM_CONFIG = {
 
 @functools.cache
 def fingerprint() -> dict:
-    """This process's beetle-sim: its version and the SHA-256 of every model file it loads."""
+    """This process's beetle-sim: its version and the SHA-256 of its source and of every model file
+    it loads."""
     from beetle_sim import __version__
-    from beetle_sim.model_files import assets_dir, files_sha256
+    from beetle_sim.model_files import assets_dir, files_sha256, source_sha256
 
     root = assets_dir()
     paths = sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
     return {
         "version": __version__,
+        "source_sha256": source_sha256(),
         "assets_sha256": files_sha256(root, [p.relative_to(root).as_posix() for p in paths]),
     }
 
 
 class EnvironmentMismatch(ValueError):
-    """A worker whose beetle-sim (version or model files) is not the driver's."""
+    """A worker whose beetle-sim (version, source or model files) is not the driver's."""
 
 
 def _describe(print_: dict) -> str:
-    return f"beetle-sim {print_['version']} with assets {print_['assets_sha256'][:12]}"
+    return (
+        f"beetle-sim {print_['version']} with source {print_['source_sha256'][:12]} "
+        f"and assets {print_['assets_sha256'][:12]}"
+    )
 
 
 def check_fingerprint(expected: dict) -> None:

@@ -23,6 +23,10 @@ digest takes these and its own profile's values; the paper's tables and the cali
 are read by the analysis, not the simulation, and a policy enters by its file's hash."""
 
 
+SOURCE_PACKAGES = ("beetle_sim", "beetle_sim.envs", "beetle_sim.controllers", "beetle_sim.experiments")
+"""beetle-sim's Python packages, each one flat folder (``pyproject.toml``'s package-dir)."""
+
+
 def assets_dir() -> Path:
     """The installed ``beetle_sim.assets`` folder (the repository's ``assets/`` when editable)."""
     return Path(str(files("beetle_sim.assets")))
@@ -33,6 +37,19 @@ def files_sha256(root: Path, names) -> str:
     digest = hashlib.sha256()
     for name in names:
         digest.update(str(name).encode() + b"\0" + (root / name).read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+@functools.cache
+def source_sha256() -> str:
+    """SHA-256 over beetle-sim's Python source, each file as ``package/name.py`` and its bytes (the
+    same code hashes alike, installed or editable). The version string does not change with the
+    code, so this is what tells a run, a bank row or a Ray worker under other code from one under
+    this code."""
+    digest = hashlib.sha256()
+    for package in SOURCE_PACKAGES:
+        for path in sorted(Path(str(files(package))).glob("*.py")):
+            digest.update(f"{package}/{path.name}".encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 
 

@@ -25,7 +25,7 @@ from beetle_sim.envs.task import (
     TRIALS_PER_BEETLE,
     UNILATERAL_LIMIT,
 )
-from beetle_sim.model_files import simulation_files_sha256
+from beetle_sim.model_files import simulation_files_sha256, source_sha256
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES, load_profile
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
 from beetle_sim.walker import window_speed
@@ -105,12 +105,12 @@ class SweepConfig:
 
     def digest(self) -> str:
         """What a record or bank line written under this configuration carries: the
-        configuration, beetle-sim's version, the values of its profile and the model files the
-        simulation loads, so that a run resumes only under the simulator that began it."""
+        configuration, beetle-sim's version and source, the values of its profile and the model
+        files the simulation loads, so that a run resumes only under the simulator that began it."""
         from beetle_sim import __version__
 
         profile = load_profile(self.profile)
-        simulator = {"version": __version__, "model_files": simulation_files_sha256()}
+        simulator = {"version": __version__, "source": source_sha256(), "model_files": simulation_files_sha256()}
         simulator["profile"] = {"overrides": profile.overrides, "capture": profile.capture}
         text = json.dumps({"config": self.to_dict(), **simulator}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]

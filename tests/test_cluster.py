@@ -98,7 +98,7 @@ def test_a_driver_killed_mid_sweep_resumes_to_the_same_table(cluster, one_proces
     assert _records(out) == 6 * 3
 
 
-@pytest.mark.parametrize("field", ["version", "assets_sha256"])
+@pytest.mark.parametrize("field", ["version", "source_sha256", "assets_sha256"])
 def test_a_worker_with_another_beetle_sim_is_refused_naming_both(cluster, tmp_path, monkeypatch, capsys, field):
     mine = executor_module.fingerprint()
     driver = {**mine, field: "0.0.0-other" if field == "version" else "f" * 64}
@@ -108,7 +108,8 @@ def test_a_worker_with_another_beetle_sim_is_refused_naming_both(cluster, tmp_pa
         main(["sweep", *SMALL, "--address", cluster.address, "--out", str(tmp_path / "sweep")])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
-    assert f"runs beetle-sim {mine['version']} with assets {mine['assets_sha256'][:12]}" in err
-    assert f"the driver beetle-sim {driver['version']} with assets {driver['assets_sha256'][:12]}" in err
+    for who, print_ in (("runs", mine), ("the driver", driver)):
+        source, assets = print_["source_sha256"][:12], print_["assets_sha256"][:12]
+        assert f"{who} beetle-sim {print_['version']} with source {source} and assets {assets}" in err
     assert len(err.splitlines()) == 1
     assert not (tmp_path / "sweep").exists()  # refused before anything was written

@@ -3,6 +3,8 @@ and a fingerprint that changes with any model file."""
 
 import math
 import shutil
+from importlib.resources import files
+from pathlib import Path
 
 import pytest
 
@@ -49,3 +51,29 @@ def test_the_fingerprint_covers_every_model_file(tmp_path, monkeypatch):
     assert edited["assets_sha256"] != base["assets_sha256"] and edited["version"] == base["version"]
     (copy / "policies" / "ppo_sine_path.zip").rename(copy / "policies" / "renamed.zip")
     assert compute()["assets_sha256"] != edited["assets_sha256"]
+
+
+def test_the_fingerprint_and_a_runs_digest_cover_the_source(tmp_path, monkeypatch):
+    """A comment added to one source file changes the source hash, the worker fingerprint and a
+    sweep's digest (so no run resumes, and no worker serves, under other code)."""
+    from beetle_sim import model_files
+    from beetle_sim.experiments.protocol import SweepConfig
+
+    copies = {}
+    for package in model_files.SOURCE_PACKAGES:
+        copies[package] = tmp_path / package
+        shutil.copytree(Path(str(files(package))), copies[package], ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(model_files, "files", lambda package: copies.get(package) or files(package))
+    compute = model_files.source_sha256.__wrapped__  # uncached
+    base = compute()
+    assert base == compute()
+    config, fingerprint = SweepConfig(), executor_module.fingerprint.__wrapped__
+    digest, print_ = config.digest(), fingerprint()
+    target = copies["beetle_sim.envs"] / "task.py"
+    target.write_text(target.read_text() + "# edited\n")
+    edited = compute()
+    assert edited != base
+    monkeypatch.setattr(model_files, "source_sha256", lambda: edited)
+    monkeypatch.setattr("beetle_sim.experiments.protocol.source_sha256", lambda: edited)
+    assert config.digest() != digest
+    assert fingerprint()["source_sha256"] == edited != print_["source_sha256"]
