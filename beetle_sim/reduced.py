@@ -145,20 +145,21 @@ class ReducedBody:
         # row filtered in one call, (2, m, n) along the steps.
         lagged, _ = lfilter([1 - keep], [1, -keep], steady, axis=2, zi=(keep * self._lagged[rows].T)[..., None])
         motion = np.moveaxis(lagged, 0, -1)
-        self._lagged[rows] = motion[np.arange(m), steps - 1]
+        last = np.arange(m), steps - 1
+        self._lagged[rows] = motion[last]
         if self._onset_keep > 0:
-            # A growing yaw rate is realised later than the amplitude lag alone would (the
-            # physics turns only as its stance legs swing round); a falling one is not held back.
+            # A growing yaw rate is realised later than the amplitude lag alone would (as the
+            # physics' yaw under a stimulus train rises, YAW_ONSET_TAU_S); a falling one is not
+            # held back.
             c = self._onset_keep
             onset, _ = lfilter([1 - c], [1, -c], steady[1], axis=1, zi=(c * self._onset[rows])[:, None])
-            self._onset[rows] = onset[np.arange(m), steps - 1]
+            self._onset[rows] = onset[last]
             fast = motion[..., 1]
             slower = (onset * fast > 0) & (np.abs(onset) < np.abs(fast))
             motion[..., 1] = np.where(slower, onset, fast)
         heading = self.pose[rows, 2:3] + np.cumsum(np.radians(motion[..., 1]) * self.dt, axis=1)
         x = self.pose[rows, 0:1] + np.cumsum(motion[..., 0] * np.cos(heading) * self.dt, axis=1)
         y = self.pose[rows, 1:2] + np.cumsum(motion[..., 0] * np.sin(heading) * self.dt, axis=1)
-        last = np.arange(m), steps - 1
         self.pose[rows] = np.stack([x[last], y[last], heading[last]], axis=1)
         self.motion[rows] = motion[last]
         past = np.arange(n)[None, :] >= steps[:, None]  # padding repeats the last pose

@@ -81,6 +81,14 @@ def table_s1_match(rows: list[dict]) -> dict:
     return {"bins_matched": hits, "bins": len(rows), "graded": bool(graded)}
 
 
+def navigation_turn(records: list[dict], kp: float = TABLE_S1_KP) -> float:
+    """Mean turning angle in the stimulated direction over the analysed navigations of ``kp``
+    (Table S1's stimuli pooled over sides and bins)."""
+    sides, _, angles = _antenna_samples([r for r in records if r["kp"] == kp and not r["excluded"]])
+    turns = [turn_sign(side) * angle for side, angle in zip(sides, angles, strict=True)]
+    return float(np.mean(turns)) if turns else math.nan
+
+
 def elytra_gain(records: list[dict], kp: float | None = TABLE_S1_KP) -> dict:
     """Mean and SD of the per-stimulus elytra speed gain (mm/s) in the analysed navigations."""
     chosen = [r for r in records if not r["excluded"] and kp in (None, r["kp"])]

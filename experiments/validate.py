@@ -32,10 +32,9 @@ from beetle_sim.characterization import CharacterizationProtocol, run_characteri
 from beetle_sim.experiments.comparison import summarize
 from beetle_sim.experiments.options import add_profile, add_seed, add_workers, bounded_int, executor, output_folder
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
-from beetle_sim.experiments.responses import TABLE_S1_KP
+from beetle_sim.experiments.responses import TABLE_S1_KP, navigation_turn
 from beetle_sim.experiments.sweep import one_sweep
 from beetle_sim.response import load_response_params
-from beetle_sim.stimuli import turn_sign
 
 SUCCESS_TOLERANCE_PP = 10.0
 """Overall success rates within 10 points; per t_update 15 (fewer trials)."""
@@ -109,17 +108,6 @@ def unilateral_tolerance(count: int, trials: int) -> float:
     least one trial)."""
     p = count / trials
     return max(1.0, 2.0 * float(np.sqrt(2.0 * trials * p * (1.0 - p))))
-
-
-def navigation_turn(records: list[dict], kp: float = TABLE_S1_KP) -> float:
-    """Mean turning angle in the stimulated direction over the analysed navigations of ``kp``."""
-    turns = [
-        turn_sign(side) * angle
-        for r in records
-        if r["kp"] == kp and not r["excluded"]
-        for side, angle in zip(r["turn_sides"], r["turning_angles_deg"], strict=False)
-    ]
-    return float(np.mean(turns)) if turns else float("nan")
 
 
 def characterization_checks(physics: dict, reduced: dict) -> list[dict]:

@@ -98,12 +98,14 @@ def test_validation_compares_the_exclusions_and_the_navigation_turns_the_calibra
     exclusions within two binomial SEs of a difference, and the pooled turning angle of the
     analysed Kp 0.5 navigations in the stimulated direction (left antenna: clockwise, negative)."""
     from beetle_sim.experiments.comparison import MEASURES
-    from beetle_sim.experiments.validate import navigation_turn, sweep_checks, unilateral_tolerance
+    from beetle_sim.experiments.responses import navigation_turn
+    from beetle_sim.experiments.validate import sweep_checks, unilateral_tolerance
 
     def record(kp, excluded, exclusion, sides, angles):
         measures = {name: 10.0 for name, _ in MEASURES}
         fields = {"t_update": 1.0, "excluded": excluded, "exclusion": exclusion, "success": True}
-        return {"kp": kp, **fields, **measures, "turn_sides": sides, "turning_angles_deg": angles}
+        turns = {"turn_sides": sides, "frequencies_hz": [20] * len(sides), "turning_angles_deg": angles}
+        return {"kp": kp, **fields, **measures, **turns}
 
     assert unilateral_tolerance(61, 228) == pytest.approx(2 * np.sqrt(2 * 228 * (61 / 228) * (167 / 228)))
     assert unilateral_tolerance(0, 228) == 1.0
