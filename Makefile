@@ -30,7 +30,7 @@ demo: $(STAMP)
 	$(BIN)/beetle-sim sweep --beetles 6 --trials 3 --workers 1 --out demo/sweep
 	$(BIN)/beetle-sim render --controller pcontroller --fps 10 --out demo/trial.mp4
 	@echo "demo: demo/sweep/report.md (Table S2, findings, figures) and demo/trial.mp4."
-	@echo "next: make sweep (the paper's 19 beetles x 12 trials, ~2 min), beetle-sim --help, README.md"
+	@echo "next: make sweep (the paper's 19 beetles x 12 trials, ~2-4 min), beetle-sim --help, README.md"
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest

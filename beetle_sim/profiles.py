@@ -24,8 +24,8 @@ from dataclasses import dataclass, fields
 from beetle_sim.model_files import assets_dir
 
 PROFILES = ("s1", "prior", "calibrated")
-DEFAULT_PROFILE = "s1"
-"""The default until the calibrated profile exists (issue 12)."""
+DEFAULT_PROFILE = "calibrated"
+"""The beetle every builder makes unless told otherwise (issue 12: ``calibrated`` is the default)."""
 S1_SAW = ("Table S1", "Fig. 1D (rise)", "Fig. 1F (elytra gain)")
 
 

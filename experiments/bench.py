@@ -37,6 +37,10 @@ from beetle_sim.gait import Drive
 from beetle_sim.walker import Walker
 
 BATCH_ENVS = 256
+BENCH_PROFILE = "s1"
+"""The beetle every case steps: the profile the issue-11 and issue-13 targets were set on, held
+fixed so that a change of the default profile (a beetle that freezes, stops or times out at other
+moments) does not read as a change of speed between commits."""
 PHYSICS_BATCH = 8
 RAY_BEETLES = 8
 BENCH_DRIVE = Drive(forward=0.6, turn=0.2)
@@ -169,6 +173,7 @@ def run_batched_physics(seconds: float, repeats: int, decision_clock: str = DEFA
         population_seed=0,
         action_type="discrete",
         decision_clock=decision_clock,
+        profile=BENCH_PROFILE,
     )
     walker = Walker(num_bodies=PHYSICS_BATCH)
     n = round(seconds / walker.dt)
@@ -223,7 +228,7 @@ def run_ray_scaling(repeats: int, beetles: int = RAY_BEETLES) -> dict:
     from beetle_sim.experiments.protocol import SweepConfig, design
     from beetle_sim.experiments.sweep import split
 
-    config = SweepConfig(beetles=beetles, trials=1)
+    config = SweepConfig(beetles=beetles, trials=1, profile=BENCH_PROFILE)
     work = [([spec], None) for spec in design(config)]
     halves = split(work, 2)
     with Executor(2) as ex:
@@ -255,7 +260,7 @@ def run_bench(seconds: float = 10.0, repeats: int = 3, decision_clock: str = DEF
     mujoco.mj_getState(walker.model, walker.data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     control = walker.controls(np.full(n, BENCH_DRIVE.forward), np.full(n, BENCH_DRIVE.turn))
     _time_walk(walker, min(seconds, 1.0))  # warm caches and allocations before timing
-    clock = {"decision_clock": decision_clock}
+    clock = {"decision_clock": decision_clock, "profile": BENCH_PROFILE}
     env = SinePathEnv(t_update=1.0, action_type="discrete", **clock)  # seeded random actions of the 16
     _time_env(env, 2.0)
     reduced = SinePathEnv(t_update=1.0, backend="reduced", action_type="discrete", **clock)
@@ -294,6 +299,7 @@ def run_bench(seconds: float = 10.0, repeats: int = 3, decision_clock: str = DEF
         "walk_step_us": 1e6 * walk_s / n,
         "timestep_s": walker.dt,
         "decision_clock": decision_clock,
+        "profile": BENCH_PROFILE,
         "seconds": seconds,
         "repeats": repeats,
     }
@@ -315,7 +321,7 @@ def run(args: argparse.Namespace) -> dict:
     result.update({"cpu": cpu, "machine": platform.processor() or platform.machine(), "mujoco": mujoco.__version__})
     print(
         f"bench: {args.seconds:g} simulated s per case, median of {args.repeats}, one core (cpu {cpu}), "
-        f"decision clock {args.decision_clock}"
+        f"decision clock {args.decision_clock}, profile {BENCH_PROFILE}"
     )
     print(f"{'case':<8}{'sim s / wall s':>16}{'us / step':>12}")
     print(f"{'bare':<8}{result['bare_rtf']:>16.1f}{result['bare_step_us']:>12.1f}")

@@ -119,7 +119,7 @@ def _run(args: argparse.Namespace, config: SweepConfig, variants: list, ex) -> d
         sub = write_sweep_outputs(sub_records, varied, sub_out, sub_info)
         sensitivity.append({"param": name, "value": value, **sub})
     if sensitivity:
-        label = "(fitted model, with --set)" if config.response_overrides else "(fitted model)"
+        label = f"(profile {config.profile}{', with --set' if config.response_overrides else ''})"
         base = {"param": label, "value": "", **result}
         (args.out / "sensitivity.md").write_text(report.sensitivity_md([base, *sensitivity]))
         print(f"wrote {args.out}/sensitivity.md")

@@ -9,7 +9,7 @@ import pytest
 from beetle_sim import AntennaStimulus, ElytraStimulus
 from beetle_sim.envs.mocap import MocapParams
 from beetle_sim.model_files import assets_dir
-from beetle_sim.profiles import PROFILES, load_profile, model_params, split_overrides
+from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES, load_profile, model_params, split_overrides
 from beetle_sim.response import ResponseModel, ResponseParams, SessionState, draw_traits, load_response_params
 
 DT = 0.002
@@ -18,7 +18,7 @@ DT = 0.002
 @pytest.fixture(scope="module")
 def params():
     quiet = {"wander_yaw_sd_deg_s": 0.0, "pause_rate_per_s": 0.0, "speed_fluctuation": 0.0}
-    return load_response_params(**quiet)
+    return load_response_params(profile="s1", **quiet)  # the mechanisms, on the fit alone
 
 
 def _model(params, seed=0, rows=1):
@@ -162,8 +162,12 @@ def test_the_new_mechanisms_keep_the_output_independent_of_chunking(params):
 
 
 def test_s1_is_the_fit_alone_and_the_prior_sets_only_sourced_values_in_their_brackets():
-    assert load_response_params(profile="s1") == load_response_params()
+    fitted = json.loads((assets_dir() / "response_fit.json").read_text())["fitted"]
+    assert load_response_params(profile="s1") == ResponseParams().with_fit(fitted)
     assert model_params("s1")[1] == MocapParams()
+    # a beetle built without a profile is the calibrated one (issue 12: ``calibrated`` is the default)
+    assert DEFAULT_PROFILE == "calibrated" and model_params() == model_params("calibrated")
+    assert load_response_params() == load_response_params(profile="calibrated") != load_response_params(profile="s1")
     data = json.loads((assets_dir() / "profiles" / "prior.json").read_text())
     names = {f.name for f in fields(ResponseParams)} | {f.name for f in fields(MocapParams)}
     for name, entry in data["params"].items():

@@ -109,7 +109,7 @@ def test_the_committed_parameters_reproduce_table_s1_on_beetles_the_fit_never_sa
     """The committed response model, through the fit's emulation and the stored realisation
     curve, recomputed here on a Monte-Carlo population of another seed: each Table S1 cell's mean
     within 2 deg and SD within 25 %. Fails if the parameters, the emulation or the curve change."""
-    params = load_response_params()
+    params = load_response_params(profile="s1")
     realisation, _ = stored_realisation()
     protocol = CharacterizationProtocol()
     fit_seed = json.loads((assets_dir() / "response_fit.json").read_text())["report"]["seed"]
@@ -124,7 +124,7 @@ def test_the_committed_parameters_reproduce_table_s1_on_beetles_the_fit_never_sa
 def test_the_fits_emulated_turn_is_the_response_models_turn(side, frequency_hz):
     """The fit's closed-form turning angle is what the simulator's response model produces over
     the turn window for the same stimulus (no gain scatter, no wander, a fresh session)."""
-    params = replace(load_response_params(), gain_log_sd=(0.0, 0.0), wander_yaw_sd_deg_s=0.0)
+    params = replace(load_response_params(profile="s1"), gain_log_sd=(0.0, 0.0), wander_yaw_sd_deg_s=0.0)
     protocol = CharacterizationProtocol()
     beetles = Beetles(1, "reduced", params=params)
     beetles.select(0, 3)

@@ -21,7 +21,7 @@ from beetle_sim.response import (
 
 @pytest.fixture(scope="module")
 def params():
-    return load_response_params()
+    return load_response_params(profile="s1")  # the fit alone
 
 
 def test_same_id_same_beetle_and_ids_differ(params):

@@ -22,6 +22,7 @@ from beetle_sim.experiments.protocol import (
 )
 from beetle_sim.experiments.sweep import exclusive, read_records, record_file, run_sweep
 from beetle_sim.model_files import assets_dir
+from beetle_sim.profiles import load_profile
 
 EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
 SMALL = ["--beetles", "2", "--trials", "3"]
@@ -160,7 +161,8 @@ def test_sweep_writes_every_output(tmp_path, capsys):
     ):
         assert (out / name).stat().st_size > 0, name
     report = (out / "report.md").read_text()
-    assert "profile `s1` (saw: Table S1, Fig. 1D (rise), Fig. 1F (elytra gain))" in report
+    assert load_profile("calibrated").describe() in report  # the default profile, named with what it saw
+    assert "profile `calibrated` (saw: Table S1" in report and "Table S2 (all nine cells)" in report
     assert "Assumed parameters" in report and "## The responses inside the navigations" in report
     records = [r for f in sorted((out / "records").glob("*.jsonl")) for r in read_records(f)]
     for outcome, c in outcome_counts(records).items():
@@ -178,7 +180,7 @@ def test_sensitivity_run_tabulates_each_variant_and_marks_it(tmp_path, capsys):
     table = (out / "sensitivity.md").read_text()
     rows = [line for line in table.splitlines() if line.startswith("| ") and not line.startswith("| Parameter")]
     assert [r.split(" | ")[0] for r in rows] == [
-        "| (fitted model)",
+        "| (profile calibrated)",
         "| wander_yaw_sd_deg_s",
         "| (paper, 2.5 and Table S2)",
     ]
@@ -186,7 +188,8 @@ def test_sensitivity_run_tabulates_each_variant_and_marks_it(tmp_path, capsys):
     assert f"| {e['analysed']} | {e['analysed'] - e['successes']} | {e['unilateral']} | {e['marker_loss']} |" in rows[1]
     sub = (out / "vary" / "wander_yaw_sd_deg_s=16" / "report.md").read_text()
     assert "| `wander_yaw_sd_deg_s` | 16.0 (varied) |" in sub
-    assert "| `wander_yaw_sd_deg_s` | 8.0 |" in (out / "report.md").read_text()
+    wander = load_profile("calibrated").overrides["wander_yaw_sd_deg_s"]
+    assert f"| `wander_yaw_sd_deg_s` | {wander!r} (profile calibrated) |" in (out / "report.md").read_text()
 
 
 def test_bad_seeds_are_refused_by_name():
@@ -333,7 +336,7 @@ def test_set_changes_parameters_together_and_vary_adds_to_them(tmp_path, capsys)
     assert (
         "| `escape_rate_per_s` | 0.0 (varied) |" in report and "| `freeze_wake_probability` | 0.0 (varied) |" in report
     )
-    assert "| (fitted model, with --set) |" in (out / "sensitivity.md").read_text()
+    assert "| (profile calibrated, with --set) |" in (out / "sensitivity.md").read_text()
     sub = json.loads((out / "vary" / "rest_activity=0.1" / "sweep.json").read_text())["config"]
     assert sub["response_overrides"] == {"escape_rate_per_s": 0.0, "freeze_wake_probability": 0.0, "rest_activity": 0.1}
 
