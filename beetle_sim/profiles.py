@@ -18,8 +18,11 @@ Every report names the profile that ran and what it saw (``Profile.describe``).
 
 from __future__ import annotations
 
+import csv
 import json
+import math
 from dataclasses import dataclass, fields
+from pathlib import Path
 
 from beetle_sim.model_files import assets_dir
 
@@ -64,6 +67,41 @@ def load_profile(name: str = DEFAULT_PROFILE) -> Profile:
     except ValueError as err:
         raise ValueError(f"{str(path)!r}: {err}") from None
     return Profile(name, overrides, capture, saw)
+
+
+def posterior_path(name: str) -> Path:
+    """Where profile ``name``'s posterior draws live (only a calibration writes one)."""
+    return assets_dir() / "profiles" / f"{name}_posterior.csv"
+
+
+def posterior_draws(name: str, count: int) -> list[dict]:
+    """The first ``count`` draws of profile ``name``'s posterior (``<name>_posterior.csv``, one
+    column per calibrated parameter, one row per independent draw, as ``calibrate-behaviour``
+    sampled them), each a dict of model parameters to set on top of the profile."""
+    if name not in PROFILES:
+        raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {name!r}")
+    path = posterior_path(name)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"--posterior-draws: profile {name!r} has no posterior ({str(path)!r} not found); "
+            "only a calibration writes one (beetle-sim calibrate-behaviour --install: the calibrated profile)"
+        )
+    try:
+        with path.open(newline="") as f:
+            reader = csv.DictReader(f)
+            draws = [{key: float(value) for key, value in row.items()} for row in reader]
+    except (csv.Error, TypeError, ValueError) as err:
+        what = "a header of parameter names, rows of numbers"
+        raise ValueError(f"{str(path)!r} is not a posterior file ({what}): {err!r}") from None
+    if not draws or not all(math.isfinite(v) for d in draws for v in d.values()):
+        raise ValueError(f"{str(path)!r} is not a posterior file: no rows, or a value that is not a finite number")
+    if not 1 <= count <= len(draws):
+        raise ValueError(f"--posterior-draws must be in [1, {len(draws)}] (the draws in {str(path)!r}), got {count}")
+    try:
+        split_overrides(draws[0])
+    except ValueError as err:
+        raise ValueError(f"{str(path)!r}: {err}") from None
+    return draws[:count]
 
 
 def model_field_names() -> tuple[set[str], set[str]]:

@@ -16,7 +16,9 @@ all nine Table S2 cells, the exclusion counts, Fig. S5A's rise), each with its s
 3. **Checks**: posterior predictive simulations for every target, and the held-out rows
    predicted by their leave-one-row-out posteriors (``loro_table_s2.csv``, Table S2's columns).
 4. ``calibrated.json``: the final posterior's median, a profile (``--install`` copies it to
-   ``assets/profiles/calibrated.json``, which ``--profile calibrated`` reads).
+   ``assets/profiles/calibrated.json``, which ``--profile calibrated`` reads), and
+   ``posterior_samples.csv``, the final posterior's draws (``--install`` copies them to
+   ``assets/profiles/calibrated_posterior.csv``, which ``sweep --posterior-draws N`` reads).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from beetle_sim.experiments.options import add_seed, add_workers, bounded_int, e
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig, design
 from beetle_sim.experiments.sweep import exclusive
 from beetle_sim.model_files import assets_dir
+from beetle_sim.profiles import posterior_path
 
 CALIBRATED = (
     "yaw_rate_scale",
@@ -263,6 +266,15 @@ def fit_posterior(
     return kept, float(1.0 - inside.mean())
 
 
+def write_posterior(samples: np.ndarray, path: Path) -> None:
+    """The final posterior's draws as CSV, one column per ``CALIBRATED`` parameter (what ``sweep
+    --posterior-draws`` reads back, ``profiles.posterior_draws``)."""
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(CALIBRATED)
+        writer.writerows([repr(float(v)) for v in row] for row in samples)
+
+
 def point(samples: np.ndarray) -> dict:
     """The posterior's point estimate: each parameter's median."""
     return {n: float(v) for n, v in zip(CALIBRATED, np.median(samples, axis=0), strict=True)}
@@ -368,7 +380,11 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         default=None,
         help="cap each posterior network's training (default: until its validation loss stops improving)",
     )
-    p.add_argument("--install", action="store_true", help="also write assets/profiles/calibrated.json")
+    p.add_argument(
+        "--install",
+        action="store_true",
+        help="also write assets/profiles/calibrated.json and calibrated_posterior.csv (its draws)",
+    )
     add_seed(p, help="prior draws, network training and predictive simulations")
     add_workers(p)
     p.add_argument("--out", type=output_folder, default=Path("out/calibration"), help="output folder")
@@ -393,7 +409,7 @@ def run(args: argparse.Namespace) -> dict:
         loro, loro_points = loro_rows(
             targets, bank, ex, args.seed, args.beetles, args.predictive, max_epochs=args.max_epochs
         )
-    np.save(args.out / "posterior_samples.npy", samples)
+    write_posterior(samples, args.out / "posterior_samples.csv")
     figure = _pairs_figure(samples, args.out)
     with (args.out / "loro_table_s2.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=TABLE_S2_COLUMNS, extrasaction="ignore", restval="")
@@ -426,6 +442,7 @@ def run(args: argparse.Namespace) -> dict:
     (args.out / "calibrated.json").write_text(json.dumps(profile, indent=1) + "\n")
     if args.install:
         (assets_dir() / "profiles" / "calibrated.json").write_text(json.dumps(profile, indent=1) + "\n")
+        write_posterior(samples, posterior_path("calibrated"))
     result = {
         "reachability": reachability(bank, targets),
         "bank_draws": len(bank),

@@ -149,6 +149,7 @@ def report_md(
         f"{sweep_info['trials']} trials, {sweep_info['simulated_s']:.0f} simulated s; the last invocation ran "
         f"{sweep_info['trials_run']} of them in {sweep_info['wall_s']:.0f} s wall on {sweep_info['workers']} workers "
         f"({sweep_info['simulated_per_wall_s']:.0f} simulated s per wall s), the beetles batched.",
+        *([f"**{sweep_info['pooled']}**"] if sweep_info.get("pooled") else []),
         "",
         *(
             [
@@ -357,11 +358,15 @@ def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclus
     return "\n".join(notes)
 
 
-def sensitivity_md(runs: list[dict]) -> str:
-    """One row per sweep (``sweep --vary``): success, exclusions and analysed failures, the paper's last."""
+def sensitivity_md(
+    runs: list[dict], title: str = "Sensitivity of the key results to assumed parameters", intro: str = ""
+) -> str:
+    """One row per sweep (``sweep --vary``, ``--posterior-draws``): success, exclusions and analysed
+    failures, the paper's last."""
     lines = [
-        "# Sensitivity of the key results to assumed parameters",
+        f"# {title}",
         "",
+        *([intro, ""] if intro else []),
         "Success over analysed trials (the paper's measure); the share of all trials run that reached the",
         "destination, excluded ones included (the paper does not report it); the exclusions behind the",
         "difference; then the t_update 1.0 / Kp 0.5 tracking error and the Kp 0.5 success per t_update.",

@@ -1,5 +1,7 @@
 """``beetle-sim sweep``: the replication experiment, Table S2 and figures (``--set``: response
-parameters changed together for the whole run; ``--vary``: sensitivity, one change per rerun)."""
+parameters changed together for the whole run; ``--vary``: sensitivity, one change per rerun;
+``--posterior-draws N``: the experiment again at each of the first N draws of the profile's
+posterior, and their records pooled: the posterior predictive beside the point estimate)."""
 
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from beetle_sim.experiments.options import (
     add_profile,
     add_seed,
     add_workers,
+    bounded_int,
     executor,
     output_folder,
     parse_vary,
@@ -21,7 +24,7 @@ from beetle_sim.experiments.options import (
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.report import write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
-from beetle_sim.profiles import model_params
+from beetle_sim.profiles import model_params, posterior_draws, posterior_path
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
@@ -48,6 +51,14 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         default=[],
         metavar="PARAM=V1,V2",
         help="sensitivity: rerun the sweep with a response parameter set to each value",
+    )
+    p.add_argument(
+        "--posterior-draws",
+        type=bounded_int(0, 100_000),
+        default=0,
+        metavar="N",
+        help="also run the sweep at each of the first N draws of the profile's posterior (calibrated: "
+        "assets/profiles/calibrated_posterior.csv; --set values stay on top) and pool them (posterior/)",
     )
     p.add_argument("--out", type=output_folder, required=True)
     p.set_defaults(run=run_sweep_cmd)
@@ -76,6 +87,9 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
             model_params(args.profile, {**overrides, name: value})
         except (TypeError, ValueError) as err:
             raise ValueError(f"--vary {name}={value:g}: {err}") from None
+    draws = posterior_draws(args.profile, args.posterior_draws) if args.posterior_draws else []
+    if draws and variants:
+        raise ValueError("--posterior-draws and --vary are run one at a time: give one of them")
     config = SweepConfig(
         beetles=args.beetles,
         trials=args.trials,
@@ -89,12 +103,12 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         response_overrides=overrides,
     )
     with executor(args) as ex:
-        return _run(args, config, variants, ex)
+        return _run(args, config, variants, draws, ex)
 
 
-def _run(args: argparse.Namespace, config: SweepConfig, variants: list, ex) -> dict:
+def _run(args: argparse.Namespace, config: SweepConfig, variants: list, draws: list, ex) -> dict:
     records, info = one_sweep(config, args.out, ex)
-    if not variants:
+    if not variants and not draws:
         ex.release()  # the simulation is over: Ray stops while the outputs are written
     result = write_sweep_outputs(records, config, args.out, info)
     print(
@@ -125,5 +139,70 @@ def _run(args: argparse.Namespace, config: SweepConfig, variants: list, ex) -> d
         print(f"wrote {args.out}/sensitivity.md")
         keep = ("param", "value", "overall_success_pct", "findings", "exclusions", "outcomes")
         result["sensitivity"] = [{k: s[k] for k in keep} for s in sensitivity]
+    if draws:
+        result["posterior"] = _posterior_sweeps(args, config, draws, result, ex)
     (args.out / "summary.json").write_text(jsonio.dumps(result, indent=1) + "\n")
     return result
+
+
+def _posterior_sweeps(args: argparse.Namespace, config: SweepConfig, draws: list[dict], point: dict, ex) -> dict:
+    """The sweep at each posterior draw (``posterior/draw_K``, the same seeds and beetles as the
+    point estimate's, so the draws differ by their parameters alone), then every draw's records
+    pooled into one experiment of N x the beetles (``posterior/pooled``: Table S2, report and
+    figures of the posterior predictive), and ``posterior.md``: a row per draw, the pooled one,
+    the point estimate's and the paper's."""
+    folder = args.out / "posterior"
+    pooled, runs, wall, ran = [], [], 0.0, 0
+    for k, draw in enumerate(draws):
+        at_draw = replace(config, response_overrides={**draw, **config.response_overrides})
+        records, info = one_sweep(at_draw, folder / f"draw_{k:03d}", ex)
+        if k == len(draws) - 1:
+            ex.release()
+        runs.append(
+            {
+                "param": f"posterior draw {k}",
+                "value": "",
+                **write_sweep_outputs(records, at_draw, folder / f"draw_{k:03d}", info),
+            }
+        )
+        wall, ran = wall + info["wall_s"], ran + info["trials_run"]
+        # Draw k's beetles are beetles k * B ... (k + 1) * B - 1 of the pooled experiment.
+        pooled += [{**r, "beetle": r["beetle"] + k * config.beetles} for r in records]
+    simulated = sum(r["navigation_time_s"] for r in pooled)
+    info = {
+        "trials": len(pooled),
+        "trials_run": ran,
+        "wall_s": wall,
+        "workers": ex.workers,
+        "simulated_s": simulated,
+        "simulated_per_wall_s": simulated / max(wall, 1e-9),
+        "pooled": f"The records of {len(draws)} sweeps pooled, one per posterior draw (draws 0-{len(draws) - 1} of "
+        f"{posterior_path(config.profile).name}, each on top of the profile and these overrides; "
+        f"`posterior/draw_K/`): beetles K x {config.beetles} onwards are draw K's.",
+    }
+    (folder / "pooled").mkdir(exist_ok=True)
+    summary = write_sweep_outputs(pooled, replace(config, beetles=len(draws) * config.beetles), folder / "pooled", info)
+    base = {"param": f"(profile {config.profile}: the point estimate)", "value": "", **point}
+    rows = [base, *runs, {"param": f"(posterior: {len(draws)} draws pooled)", "value": "", **summary}]
+    source = posterior_path(config.profile)
+    (args.out / "posterior.md").write_text(
+        report.sensitivity_md(
+            rows,
+            title=f"The sweep over {len(draws)} draws of the `{config.profile}` posterior",
+            intro=f"Draws 0-{len(draws) - 1} of `{source.parent.name}/{source.name}` (independent posterior draws), "
+            "each run with the point estimate's seeds and beetles; the pooled row is their records together "
+            "(`posterior/pooled/`: Table S2, report, figures).",
+        )
+    )
+    print(
+        f"posterior: {len(draws)} draws, pooled success {summary['overall_success_pct']:.1f} % "
+        f"({summary['exclusions']['successes']}/{summary['exclusions']['analysed']} analysed); "
+        f"wrote {args.out}/posterior.md and posterior/pooled/"
+    )
+    keep = ("overall_success_pct", "findings", "exclusions", "outcomes", "table_s2")
+    return {
+        "draws": len(draws),
+        "file": str(source),
+        "pooled": {k: summary[k] for k in keep},
+        "per_draw": [{k: run[k] for k in ("overall_success_pct", "exclusions")} for run in runs],
+    }

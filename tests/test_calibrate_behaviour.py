@@ -100,6 +100,8 @@ def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True):
     assert len(bank) == 10
     profile = json.loads((out / "calibrated.json").read_text())
     assert profile["profile"] == "calibrated" and "Table S2 (all nine cells)" in profile["saw"]
+    posterior = (out / "posterior_samples.csv").read_text().splitlines()  # what --install ships
+    assert posterior[0].split(",") == list(cb.CALIBRATED) and len(posterior) > 1
     lines = (out / "loro_table_s2.csv").read_text().splitlines()
     assert lines[0].startswith("t_update_s,kp,success_rate_pct") and len(lines) == 10
     summary = json.loads((out / "summary.json").read_text())

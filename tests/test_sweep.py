@@ -385,3 +385,58 @@ def test_the_sweep_prints_table_s2_beside_the_papers(tmp_path, capsys):
 
     rows = re.findall(r"^\s+(1\.0|1\.5|2\.0)\s+(0\.25|0\.50|0\.75)\s+\d+\s", out, re.M)
     assert len(rows) == 9  # every Kp x t_update pair, simulated beside the paper's
+
+
+def test_a_sweep_runs_at_posterior_draws_and_pools_them(tmp_path, capsys):
+    """``--posterior-draws 2``: the sweep again at the posterior file's first two draws (the
+    ``--set`` values on top), each a resumable sweep of its own, their records pooled as one
+    experiment of twice the beetles, and a table of every run beside the paper's."""
+    from beetle_sim.profiles import posterior_draws
+
+    out = tmp_path / "sweep"
+    args = [*TINY, "--trials", "3", "--set", "mislabel_fraction=0", "--posterior-draws", "2", "--out", str(out)]
+    main([*args, "--json"])
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    draws = posterior_draws("calibrated", 2)
+    assert draws[0] != draws[1]
+    for k, draw in enumerate(draws):
+        config = json.loads((out / "posterior" / f"draw_{k:03d}" / "sweep.json").read_text())["config"]
+        assert config["response_overrides"] == {**draw, "mislabel_fraction": 0.0}
+        assert config["seed"] == 0 and config["population_seed"] == 0  # the point estimate's trials
+    assert result["posterior"]["pooled"]["exclusions"]["trials"] == 2 * 3
+    table = (out / "posterior.md").read_text()
+    labels = [
+        line.split(" | ")[0] for line in table.splitlines() if line.startswith("| (") or line.startswith("| post")
+    ]
+    assert labels == [
+        "| (profile calibrated: the point estimate)",
+        "| posterior draw 0",
+        "| posterior draw 1",
+        "| (posterior: 2 draws pooled)",
+        "| (paper, 2.5 and Table S2)",
+    ]
+    assert "draws 0-1 of calibrated_posterior.csv" in (out / "posterior" / "pooled" / "report.md").read_text()
+    main(args)  # everything resumes: no trial runs again
+    assert "posterior: 2 draws" in capsys.readouterr().out
+    assert all(len(read_records(f)) == 3 for f in (out / "posterior").glob("draw_*/records/*.jsonl"))
+
+
+def test_posterior_draws_are_refused_by_name_where_there_are_none_or_too_many(tmp_path, capsys, monkeypatch):
+    from beetle_sim import profiles
+
+    out = tmp_path / "sweep"
+    err = _refusal(capsys, [*TINY, "--profile", "s1", "--posterior-draws", "2", "--out", str(out)])
+    assert "profile 's1' has no posterior" in err and "s1_posterior.csv" in err
+    err = _refusal(capsys, [*TINY, "--posterior-draws", "99999", "--out", str(out)])
+    assert "--posterior-draws must be in [1, " in err and "got 99999" in err
+    err = _refusal(capsys, [*TINY, "--posterior-draws", "2", "--vary", "rest_activity=0.1", "--out", str(out)])
+    assert "--posterior-draws and --vary" in err
+    broken = tmp_path / "calibrated_posterior.csv"
+    monkeypatch.setattr(profiles, "posterior_path", lambda name: broken)
+    broken.write_text("yaw_rate_scale,rest_activity\n1.2,oops\n")
+    err = _refusal(capsys, [*TINY, "--posterior-draws", "1", "--out", str(out)])
+    assert str(broken) in err and "not a posterior file" in err
+    broken.write_text("yaw_rate,rest_activity\n1.2,0.3\n")
+    err = _refusal(capsys, [*TINY, "--posterior-draws", "1", "--out", str(out)])
+    assert str(broken) in err and "unknown model parameters ['yaw_rate']" in err
+    assert not out.exists()
