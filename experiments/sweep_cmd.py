@@ -151,7 +151,7 @@ def _posterior_sweeps(args: argparse.Namespace, config: SweepConfig, draws: list
     pooled into one experiment of N x the beetles (``posterior/pooled``: Table S2, report and
     figures of the posterior predictive), and ``posterior.md``: a row per draw, the pooled one,
     the point estimate's and the paper's."""
-    folder = args.out / "posterior"
+    folder, source = args.out / "posterior", posterior_path(config.profile)
     pooled, runs, wall, ran = [], [], 0.0, 0
     for k, draw in enumerate(draws):
         at_draw = replace(config, response_overrides={**draw, **config.response_overrides})
@@ -177,14 +177,13 @@ def _posterior_sweeps(args: argparse.Namespace, config: SweepConfig, draws: list
         "simulated_s": simulated,
         "simulated_per_wall_s": simulated / max(wall, 1e-9),
         "pooled": f"The records of {len(draws)} sweeps pooled, one per posterior draw (draws 0-{len(draws) - 1} of "
-        f"{posterior_path(config.profile).name}, each on top of the profile and these overrides; "
+        f"{source.name}, each on top of the profile and these overrides; "
         f"`posterior/draw_K/`): beetles K x {config.beetles} onwards are draw K's.",
     }
     (folder / "pooled").mkdir(exist_ok=True)
     summary = write_sweep_outputs(pooled, replace(config, beetles=len(draws) * config.beetles), folder / "pooled", info)
     base = {"param": f"(profile {config.profile}: the point estimate)", "value": "", **point}
     rows = [base, *runs, {"param": f"(posterior: {len(draws)} draws pooled)", "value": "", **summary}]
-    source = posterior_path(config.profile)
     (args.out / "posterior.md").write_text(
         report.sensitivity_md(
             rows,
