@@ -90,9 +90,13 @@ def test_characterisation_is_the_same_with_parallel_workers(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_full_characterisation_reproduces_table_s1(tmp_path):
-    """Issue 3's acceptance: defaults, physics trajectories, Table S1 within tolerance."""
+    """Issue 3's acceptance: defaults on the fit's beetle (``s1``, the default then), physics
+    trajectories, Table S1 within tolerance."""
     done = subprocess.run(
-        [*EXE, "characterize", "--out", str(tmp_path), "--json"], capture_output=True, text=True, check=True
+        [*EXE, "characterize", "--profile", "s1", "--out", str(tmp_path), "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     result = _last_json(done.stdout)
     for sim, paper in zip(result["table_s1"], load_table_s1(), strict=True):

@@ -167,16 +167,31 @@ def test_batched_training_runs_and_logs(tmp_path, capsys):
     assert "--vec batched steps the reduced backend only" in capsys.readouterr().err
 
 
-@pytest.mark.slow
-def test_shipped_ppo_reaches_the_p_controller_on_the_physics(tmp_path, capsys):
-    """Issue 6's acceptance: the replication protocol on the physics backend, both controllers."""
+def _shipped_policy_against_the_p_controller(tmp_path, capsys, profile: str) -> dict:
+    """The replication protocol on the physics backend for both controllers on ``profile``'s
+    beetle, compared at Kp 0.5: the rows by (controller, t_update)."""
     policy = assets_dir() / "policies" / "ppo_sine_path.zip"
-    main(["sweep", "--out", str(tmp_path / "pc")])
-    main(["evaluate", "--policy", str(policy), "--out", str(tmp_path / "ev")])
+    main(["sweep", "--profile", profile, "--out", str(tmp_path / "pc")])
+    main(["evaluate", "--policy", str(policy), "--profile", profile, "--out", str(tmp_path / "ev")])
     capsys.readouterr()
     main(["compare", str(tmp_path / "pc"), str(tmp_path / "ev"), "--kp", "0.5", "--out", str(tmp_path / "c"), "--json"])
-    rows = {(r["controller"].split()[0], r["t_update_s"]): r for r in _json(capsys)["rows"]}
+    return {(r["controller"].split()[0], r["t_update_s"]): r for r in _json(capsys)["rows"]}
+
+
+@pytest.mark.slow
+def test_shipped_ppo_reaches_the_p_controller_on_the_physics(tmp_path, capsys):
+    """Issue 6's acceptance, on the beetle it was made for (``s1``, the default then)."""
+    rows = _shipped_policy_against_the_p_controller(tmp_path, capsys, "s1")
     assert rows[("policy", "1.0")]["success_rate_pct"] >= rows[("pcontroller", "1.0")]["success_rate_pct"]
+
+
+@pytest.mark.slow
+def test_shipped_ppo_beats_the_p_controller_on_the_calibrated_beetle_at_every_t_update(tmp_path, capsys):
+    """Issue 12's Done-when 8 on the default beetle: success over all trials at every t_update."""
+    rows = _shipped_policy_against_the_p_controller(tmp_path, capsys, "calibrated")
+    for t_update in ("1.0", "1.5", "2.0"):
+        policy, pc = rows[("policy", t_update)], rows[("pcontroller", t_update)]
+        assert policy["success_all_trials_pct"] >= pc["success_all_trials_pct"], t_update
 
 
 def test_a_damaged_newest_checkpoint_resumes_from_the_one_before(tmp_path, capsys):
