@@ -46,10 +46,14 @@ class Profile:
         return f"profile `{self.name}` (saw: {', '.join(self.saw)})"
 
 
-def load_profile(name: str = DEFAULT_PROFILE) -> Profile:
-    """The profile ``name`` (one of ``PROFILES``), read from ``assets/profiles/``."""
+def _check_name(name: str) -> None:
     if name not in PROFILES:
         raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {name!r}")
+
+
+def load_profile(name: str = DEFAULT_PROFILE) -> Profile:
+    """The profile ``name`` (one of ``PROFILES``), read from ``assets/profiles/``."""
+    _check_name(name)
     if name == "s1":
         return Profile("s1", {}, {}, S1_SAW)
     path = assets_dir() / "profiles" / f"{name}.json"
@@ -78,8 +82,7 @@ def posterior_draws(name: str, count: int) -> list[dict]:
     """The first ``count`` draws of profile ``name``'s posterior (``<name>_posterior.csv``, one
     column per calibrated parameter, one row per independent draw, as ``calibrate-behaviour``
     sampled them), each a dict of model parameters to set on top of the profile."""
-    if name not in PROFILES:
-        raise ValueError(f"--profile must be one of {', '.join(PROFILES)}, got {name!r}")
+    _check_name(name)
     path = posterior_path(name)
     if not path.is_file():
         raise FileNotFoundError(

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-from beetle_sim import jsonio
+from beetle_sim import jsonio, profiles
 from beetle_sim.experiments import report
 from beetle_sim.experiments.options import (
     add_backend,
@@ -24,7 +24,7 @@ from beetle_sim.experiments.options import (
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.report import write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
-from beetle_sim.profiles import model_params, posterior_draws, posterior_path
+from beetle_sim.profiles import model_params
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
@@ -81,15 +81,27 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         model_params(args.profile, overrides)
     except (TypeError, ValueError) as err:
         raise ValueError(f"{' '.join(f'--set {item}' for item in args.set)}: {err}") from None
-    variants = [(name, value) for name, values in parse_vary(args.vary) for value in values]
-    for name, value in variants:
+    # The reruns after the sweep, each (label, value, its overrides, its folder): one per --vary
+    # value (on top of --set), or one per posterior draw (under --set).
+    reruns = [
+        (name, value, {**overrides, name: value}, args.out / "vary" / f"{name}={value:g}")
+        for name, values in parse_vary(args.vary)
+        for value in values
+    ]
+    if args.posterior_draws:
+        if reruns:
+            raise ValueError("--posterior-draws and --vary are run one at a time: give one of them")
+        draws = profiles.posterior_draws(args.profile, args.posterior_draws)
+        reruns = [
+            (f"posterior draw {k}", "", {**draw, **overrides}, args.out / "posterior" / f"draw_{k:03d}")
+            for k, draw in enumerate(draws)
+        ]
+    for label, value, changed, _ in reruns:
         try:
-            model_params(args.profile, {**overrides, name: value})
+            model_params(args.profile, changed)
         except (TypeError, ValueError) as err:
-            raise ValueError(f"--vary {name}={value:g}: {err}") from None
-    draws = posterior_draws(args.profile, args.posterior_draws) if args.posterior_draws else []
-    if draws and variants:
-        raise ValueError("--posterior-draws and --vary are run one at a time: give one of them")
+            what = f"--vary {label}={value:g}" if value != "" else f"{label} of {profiles.posterior_path(args.profile)}"
+            raise ValueError(f"{what}: {err}") from None
     config = SweepConfig(
         beetles=args.beetles,
         trials=args.trials,
@@ -103,12 +115,27 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         response_overrides=overrides,
     )
     with executor(args) as ex:
-        return _run(args, config, variants, draws, ex)
+        return _run(args, config, reruns, ex)
 
 
-def _run(args: argparse.Namespace, config: SweepConfig, variants: list, draws: list, ex) -> dict:
+def _rerun(config: SweepConfig, reruns: list, ex) -> list[tuple[dict, list[dict], dict]]:
+    """Each rerun's sweep, resumable in its own folder, and its outputs written there: (its row
+    of the table, its records, its sweep info) in order. Ray stops after the last."""
+    done = []
+    for i, (label, value, changed, folder) in enumerate(reruns):
+        varied = replace(config, response_overrides=changed)
+        records, info = one_sweep(varied, folder, ex)
+        if i == len(reruns) - 1:
+            ex.release()
+        done.append(
+            ({"param": label, "value": value, **write_sweep_outputs(records, varied, folder, info)}, records, info)
+        )
+    return done
+
+
+def _run(args: argparse.Namespace, config: SweepConfig, reruns: list, ex) -> dict:
     records, info = one_sweep(config, args.out, ex)
-    if not variants and not draws:
+    if not reruns:
         ex.release()  # the simulation is over: Ray stops while the outputs are written
     result = write_sweep_outputs(records, config, args.out, info)
     print(
@@ -123,84 +150,67 @@ def _run(args: argparse.Namespace, config: SweepConfig, variants: list, draws: l
     print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {len(result['figures'])} figures")
     result.update({**info, "config": config.to_dict()})
 
-    sensitivity = []
-    for i, (name, value) in enumerate(variants):
-        varied = replace(config, response_overrides={**config.response_overrides, name: value})
-        sub_out = args.out / "vary" / f"{name}={value:g}"
-        sub_records, sub_info = one_sweep(varied, sub_out, ex)
-        if i == len(variants) - 1:
-            ex.release()
-        sub = write_sweep_outputs(sub_records, varied, sub_out, sub_info)
-        sensitivity.append({"param": name, "value": value, **sub})
-    if sensitivity:
+    done = _rerun(config, reruns, ex)
+    if done and not args.posterior_draws:
+        sensitivity = [row for row, _, _ in done]
         label = f"(profile {config.profile}{', with --set' if config.response_overrides else ''})"
         base = {"param": label, "value": "", **result}
         (args.out / "sensitivity.md").write_text(report.sensitivity_md([base, *sensitivity]))
         print(f"wrote {args.out}/sensitivity.md")
         keep = ("param", "value", "overall_success_pct", "findings", "exclusions", "outcomes")
         result["sensitivity"] = [{k: s[k] for k in keep} for s in sensitivity]
-    if draws:
-        result["posterior"] = _posterior_sweeps(args, config, draws, result, ex)
+    if done and args.posterior_draws:
+        result["posterior"] = _pool_posterior(args, config, done, result, ex.workers)
     (args.out / "summary.json").write_text(jsonio.dumps(result, indent=1) + "\n")
     return result
 
 
-def _posterior_sweeps(args: argparse.Namespace, config: SweepConfig, draws: list[dict], point: dict, ex) -> dict:
-    """The sweep at each posterior draw (``posterior/draw_K``, the same seeds and beetles as the
-    point estimate's, so the draws differ by their parameters alone), then every draw's records
-    pooled into one experiment of N x the beetles (``posterior/pooled``: Table S2, report and
-    figures of the posterior predictive), and ``posterior.md``: a row per draw, the pooled one,
-    the point estimate's and the paper's."""
-    folder, source = args.out / "posterior", posterior_path(config.profile)
-    pooled, runs, wall, ran = [], [], 0.0, 0
-    for k, draw in enumerate(draws):
-        at_draw = replace(config, response_overrides={**draw, **config.response_overrides})
-        records, info = one_sweep(at_draw, folder / f"draw_{k:03d}", ex)
-        if k == len(draws) - 1:
-            ex.release()
-        runs.append(
-            {
-                "param": f"posterior draw {k}",
-                "value": "",
-                **write_sweep_outputs(records, at_draw, folder / f"draw_{k:03d}", info),
-            }
-        )
-        wall, ran = wall + info["wall_s"], ran + info["trials_run"]
-        # Draw k's beetles are beetles k * B ... (k + 1) * B - 1 of the pooled experiment.
-        pooled += [{**r, "beetle": r["beetle"] + k * config.beetles} for r in records]
+def _pool_posterior(args: argparse.Namespace, config: SweepConfig, done: list, point: dict, workers: int) -> dict:
+    """The sweeps at the posterior draws (``posterior/draw_K``, the point estimate's seeds and
+    beetles, so the draws differ by their parameters alone) pooled into one experiment of N x
+    the beetles (``posterior/pooled``: Table S2, report and figures of the posterior predictive),
+    and ``posterior.md``: a row per draw, the pooled one, the point estimate's and the paper's."""
+    folder, source = args.out / "posterior", profiles.posterior_path(config.profile)
+    runs = [row for row, _, _ in done]
+    n = len(done)
+    # Draw k's beetles are beetles k * B ... (k + 1) * B - 1 of the pooled experiment.
+    pooled = [
+        {**r, "beetle": r["beetle"] + k * config.beetles} for k, (_, records, _) in enumerate(done) for r in records
+    ]
     simulated = sum(r["navigation_time_s"] for r in pooled)
+    wall = sum(info["wall_s"] for _, _, info in done)
     info = {
         "trials": len(pooled),
-        "trials_run": ran,
+        "trials_run": sum(info["trials_run"] for _, _, info in done),
         "wall_s": wall,
-        "workers": ex.workers,
+        "workers": workers,
         "simulated_s": simulated,
         "simulated_per_wall_s": simulated / max(wall, 1e-9),
-        "pooled": f"The records of {len(draws)} sweeps pooled, one per posterior draw (draws 0-{len(draws) - 1} of "
+        "pooled": f"The records of {n} sweeps pooled, one per posterior draw (draws 0-{n - 1} of "
         f"{source.name}, each on top of the profile and these overrides; "
         f"`posterior/draw_K/`): beetles K x {config.beetles} onwards are draw K's.",
     }
     (folder / "pooled").mkdir(exist_ok=True)
-    summary = write_sweep_outputs(pooled, replace(config, beetles=len(draws) * config.beetles), folder / "pooled", info)
+    summary = write_sweep_outputs(pooled, replace(config, beetles=n * config.beetles), folder / "pooled", info)
     base = {"param": f"(profile {config.profile}: the point estimate)", "value": "", **point}
-    rows = [base, *runs, {"param": f"(posterior: {len(draws)} draws pooled)", "value": "", **summary}]
+    rows = [base, *runs, {"param": f"(posterior: {n} draws pooled)", "value": "", **summary}]
     (args.out / "posterior.md").write_text(
         report.sensitivity_md(
             rows,
-            title=f"The sweep over {len(draws)} draws of the `{config.profile}` posterior",
-            intro=f"Draws 0-{len(draws) - 1} of `{source.parent.name}/{source.name}` (independent posterior draws), "
+            title=f"The sweep over {n} draws of the `{config.profile}` posterior",
+            intro=f"Draws 0-{n - 1} of `{source.parent.name}/{source.name}` (independent posterior draws), "
             "each run with the point estimate's seeds and beetles; the pooled row is their records together "
             "(`posterior/pooled/`: Table S2, report, figures).",
         )
     )
     print(
-        f"posterior: {len(draws)} draws, pooled success {summary['overall_success_pct']:.1f} % "
+        f"posterior: {n} draws, pooled success {summary['overall_success_pct']:.1f} % "
         f"({summary['exclusions']['successes']}/{summary['exclusions']['analysed']} analysed); "
         f"wrote {args.out}/posterior.md and posterior/pooled/"
     )
     keep = ("overall_success_pct", "findings", "exclusions", "outcomes", "table_s2")
     return {
-        "draws": len(draws),
+        "draws": n,
         "file": str(source),
         "pooled": {k: summary[k] for k in keep},
         "per_draw": [{k: run[k] for k in ("overall_success_pct", "exclusions")} for run in runs],

@@ -439,4 +439,7 @@ def test_posterior_draws_are_refused_by_name_where_there_are_none_or_too_many(tm
     broken.write_text("yaw_rate,rest_activity\n1.2,0.3\n")
     err = _refusal(capsys, [*TINY, "--posterior-draws", "1", "--out", str(out)])
     assert str(broken) in err and "unknown model parameters ['yaw_rate']" in err
+    broken.write_text("freeze_wake_probability\n0.5\n1.5\n")  # draw 1 outside its range: refused before any run
+    err = _refusal(capsys, [*TINY, "--posterior-draws", "2", "--out", str(out)])
+    assert f"posterior draw 1 of {broken}" in err and "freeze_wake_probability" in err and "[0.0, 1.0]" in err
     assert not out.exists()
