@@ -291,31 +291,40 @@ def predictive(ex, samples: np.ndarray, draws: int, seed: int, beetles: int) -> 
 
 
 def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
-    from beetle_sim.experiments.plotting import pyplot, save
+    """A corner plot of the final posterior: each marginal on the diagonal, each pair below it,
+    every axis over its prior bracket; tick labels on the outer row and column only."""
+    from matplotlib.ticker import MaxNLocator
+
+    from beetle_sim.experiments.plotting import pyplot
 
     plt = pyplot()
     _, low, high = load_priors()
     n = len(CALIBRATED)
     shown = samples[:500]  # enough to show each pair's shape, in a file of a few hundred kB
-    fig, axes = plt.subplots(n, n, figsize=(1.3 * n, 1.3 * n))
+    fig = plt.figure(figsize=(1.3 * n, 1.3 * n))
+    grid = fig.add_gridspec(n, n, left=0.07, right=0.99, bottom=0.08, top=0.96, wspace=0.08, hspace=0.08)
     for i in range(n):
-        for j in range(n):
-            ax = axes[i, j]
+        for j in range(i + 1):
+            ax = fig.add_subplot(grid[i, j])
             if i == j:
                 ax.hist(samples[:, i], bins=30, range=(low[i], high[i]), color="C0")
-            elif i > j:
-                ax.plot(shown[:, j], shown[:, i], ".", ms=1, alpha=0.3)
-                ax.set_xlim(low[j], high[j])
-                ax.set_ylim(low[i], high[i])
+                ax.set_yticks([])
             else:
-                ax.axis("off")
+                ax.plot(shown[:, j], shown[:, i], ".", ms=1, alpha=0.3)
+                ax.set_ylim(low[i], high[i])
+                ax.yaxis.set_major_locator(MaxNLocator(3, prune="both"))
+            ax.set_xlim(low[j], high[j])
+            ax.xaxis.set_major_locator(MaxNLocator(3, prune="both"))
+            ax.tick_params(labelsize=6, labelbottom=i == n - 1, labelleft=j == 0 and i > 0)
             if i == n - 1:
-                ax.set_xlabel(CALIBRATED[j], fontsize=7)
+                ax.set_xlabel(CALIBRATED[j], fontsize=7, rotation=20, ha="right")
             if j == 0 and i > 0:
                 ax.set_ylabel(CALIBRATED[i], fontsize=7)
-            ax.tick_params(labelsize=6)
     fig.suptitle("Final posterior: marginals (diagonal) and pairs, over the prior brackets")
-    return save(fig, out / "posterior_pairs.png", dpi=70)
+    path = out / "posterior_pairs.png"
+    fig.savefig(path, dpi=70)  # the grid's margins are set above: no layout pass over 105 axes
+    plt.close(fig)
+    return path
 
 
 def loro_rows(targets, bank, ex, seed, beetles, predict_draws, max_epochs=None) -> tuple[list[dict], dict]:
