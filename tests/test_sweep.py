@@ -1,6 +1,8 @@
 """The replication protocol and the resumable sweep."""
 
 import collections
+import contextlib
+import io
 import json
 import signal
 import subprocess
@@ -77,9 +79,19 @@ def _run(out, *extra):
     )
 
 
-def test_interrupted_sweep_resumes_to_the_same_table(tmp_path):
-    whole, broken = tmp_path / "whole", tmp_path / "broken"
-    _run(whole, "--workers", "1")
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory):
+    """The SMALL sweep run whole, in this process (``--workers 1``), with its ``--json`` result:
+    the reference the interrupted runs must end with, and the outputs a sweep writes."""
+    out = tmp_path_factory.mktemp("small") / "sweep"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        main(["sweep", *SMALL, "--workers", "1", "--out", str(out), "--json"])
+    return out, json.loads(printed.getvalue().strip().splitlines()[-1])
+
+
+def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, small_sweep):
+    whole, broken = small_sweep[0], tmp_path / "broken"
     proc = subprocess.Popen(
         [*EXE, "sweep", *SMALL, "--workers", "2", "--out", str(broken)],
         stdout=subprocess.DEVNULL,
@@ -104,14 +116,13 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path):
+def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path, small_sweep):
     """SIGINT mid-sweep on embedded Ray: exit 130 with the resume hint within seconds, Ray's
     processes gone; the rerun ends with the table of an uninterrupted run."""
     from tests.conftest import _descendants
     from tests.test_characterize import _alive
 
-    whole, broken = tmp_path / "whole", tmp_path / "broken"
-    _run(whole, "--workers", "1")
+    whole, broken = small_sweep[0], tmp_path / "broken"
     args = [*EXE, "sweep", *SMALL, "--workers", "2", "--out", str(broken)]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
@@ -128,7 +139,7 @@ def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path):
     while time.time() < deadline and any(_alive(pid) for pid in below):
         time.sleep(0.1)
     assert not [cmd for pid, cmd in below.items() if _alive(pid)]
-    _run(broken, "--workers", "2")
+    _run(broken, "--workers", "1")  # resumed in one process: the table does not depend on the workers
     assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
 
 
@@ -140,10 +151,8 @@ def test_rerun_with_other_arguments_is_refused(tmp_path, capsys):
     assert "holds a sweep with other arguments" in capsys.readouterr().err
 
 
-def test_sweep_writes_every_output(tmp_path, capsys):
-    out = tmp_path / "sweep"
-    main(["sweep", *SMALL, "--workers", "1", "--out", str(out), "--json"])
-    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+def test_sweep_writes_every_output(small_sweep):
+    out, result = small_sweep
     header = (out / "table_s2.csv").read_text().splitlines()[0]
     reference = next(x for x in (assets_dir() / "table_s2_navigation.csv").open() if not x.startswith("#"))
     reference = reference.strip()
