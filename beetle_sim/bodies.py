@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Protocol
 
 import numpy as np
 
 from beetle_sim.drive_map import DriveMap
-from beetle_sim.walker import Walker
+from beetle_sim.walker import Pose, Walker
 
 
 @dataclass(frozen=True)
@@ -70,11 +70,29 @@ class PhysicsBody:
 
     def start_move(self, rows, speed_mm_s, yaw_deg_s, steps) -> Callable[[], BodyMotion]:
         rows, steps = np.asarray(rows, dtype=int), np.asarray(steps, dtype=int)
+        speed_mm_s, yaw_deg_s = np.broadcast_arrays(np.asarray(speed_mm_s, float), np.asarray(yaw_deg_s, float))
+        # The bodies go to the physics threads a group at a time (one body per thread), each
+        # group as soon as its drive and controls are computed: the next groups' are computed
+        # here while the first ones step (the rollout releases the GIL). Every body's numbers
+        # are its own, so the grouping changes no result. All at once, the threads waited for
+        # every body's controls: 0.66-0.70 of the bare replay in `beetle-sim bench` against
+        # 0.81-0.88 in groups (docs/measured.md).
+        threads = self.walker.threads
+        size = threads if threads > 1 else max(len(rows), 1)
+        groups = [np.arange(g, min(g + size, len(rows))) for g in range(0, len(rows), size)] or [np.arange(0)]
+        forward, turn = np.empty(speed_mm_s.shape), np.empty(speed_mm_s.shape)
+        waits = []
         # BLAS threads left spinning after the drive map's matrix products would take the cores
         # the physics threads need (measured: 1.2x instead of 1.8x on 2 cores); one is enough here.
         with _blas_controller().limit(limits=1, user_api="blas"):
-            forward, turn = self.drive_map(speed_mm_s, yaw_deg_s)
-        finish_walk = self.walker.start_many(rows, forward, turn, steps)
+            for group in groups:
+                forward[group], turn[group] = self.drive_map(speed_mm_s[group], yaw_deg_s[group])
+                waits.append(self.walker.start_many(rows[group], forward[group], turn[group], steps[group]))
+
+        def finish_walk() -> Pose:
+            poses = [wait() for wait in waits]  # the groups are consecutive rows, in order
+            return Pose(**{f.name: np.concatenate([getattr(p, f.name) for p in poses]) for f in fields(Pose)})
+
         last = np.arange(len(rows)), steps - 1
 
         def finish() -> BodyMotion:
