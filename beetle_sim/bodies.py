@@ -76,7 +76,7 @@ class PhysicsBody:
         # here while the first ones step (the rollout releases the GIL). Every body's numbers
         # are its own, so the grouping changes no result. All at once, the threads waited for
         # every body's controls: 0.66-0.70 of the bare replay in `beetle-sim bench` against
-        # 0.81-0.88 in groups (docs/measured.md).
+        # 0.79-0.88 in groups (docs/measured.md).
         threads = self.walker.threads
         size = threads if threads > 1 else max(len(rows), 1)
         groups = [np.arange(g, min(g + size, len(rows))) for g in range(0, len(rows), size)] or [np.arange(0)]
