@@ -295,7 +295,7 @@ def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
     every axis over its prior bracket; tick labels on the outer row and column only."""
     from matplotlib.ticker import MaxNLocator
 
-    from beetle_sim.experiments.plotting import pyplot
+    from beetle_sim.experiments.plotting import pyplot, save
 
     plt = pyplot()
     _, low, high = load_priors()
@@ -321,10 +321,8 @@ def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
             if j == 0 and i > 0:
                 ax.set_ylabel(CALIBRATED[i], fontsize=7)
     fig.suptitle("Final posterior: marginals (diagonal) and pairs, over the prior brackets")
-    path = out / "posterior_pairs.png"
-    fig.savefig(path, dpi=70)  # the grid's margins are set above: no layout pass over 105 axes
-    plt.close(fig)
-    return path
+    # The grid's margins are set above: no layout pass over its 105 axes.
+    return save(fig, out / "posterior_pairs.png", dpi=70, layout=False)
 
 
 def loro_rows(targets, bank, ex, seed, beetles, predict_draws, max_epochs=None) -> tuple[list[dict], dict]:

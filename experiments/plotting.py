@@ -33,9 +33,11 @@ def draw_sheet(ax, label: str | None = None, lw: float = 0.8) -> None:
     )
 
 
-def save(fig, path: Path, dpi: int = 110, rect=None) -> Path:
-    """Lay out (within ``rect`` if given), write and close a figure; return its path."""
-    fig.tight_layout(rect=rect)
+def save(fig, path: Path, dpi: int = 110, rect=None, layout: bool = True) -> Path:
+    """Lay out (within ``rect`` if given; ``layout=False`` for a figure whose margins are set
+    already), write and close a figure; return its path."""
+    if layout:
+        fig.tight_layout(rect=rect)
     fig.savefig(path, dpi=dpi)
     pyplot().close(fig)
     return path

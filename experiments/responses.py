@@ -168,12 +168,18 @@ def _group_row(label: str, turns) -> dict:
     }
 
 
-def turning_by_run_position(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict]:
-    """Per frequency bin, over the analysed navigations of ``kp``: the turning angle in the
-    stimulated direction (positive: the turn the antenna should give), untrimmed, by the
-    stimulus's place in its one-sided run and by how the trial ended (records without run
-    positions, from before they were recorded, give no rows)."""
-    chosen = [r for r in records if r["kp"] == kp and not r["excluded"] and "turn_run_positions" in r]
+def turning_by_run_position(
+    records: list[dict], kp: float | None = TABLE_S1_KP, analysed_only: bool = True
+) -> list[dict]:
+    """Per frequency bin, over the navigations of ``kp`` (every Kp if None; analysed ones unless
+    told otherwise): the turning angle in the stimulated direction (positive: the turn the
+    antenna should give), untrimmed, by the stimulus's place in its one-sided run and by how the
+    trial ended (records without run positions, from before they were recorded, give no rows)."""
+    chosen = [
+        r
+        for r in records
+        if (kp is None or r["kp"] == kp) and (not analysed_only or not r["excluded"]) and "turn_run_positions" in r
+    ]
 
     def stimulated(group):  # (bin, turn in the stimulated direction, run position) per stimulus
         sides, freqs, angles, positions = _antenna_samples(group, "turn_run_positions")

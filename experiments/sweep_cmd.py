@@ -178,10 +178,10 @@ def _pool_posterior(args: argparse.Namespace, config: SweepConfig, done: list, p
         {**r, "beetle": r["beetle"] + k * config.beetles} for k, (_, records, _) in enumerate(done) for r in records
     ]
     simulated = sum(r["navigation_time_s"] for r in pooled)
-    wall = sum(info["wall_s"] for _, _, info in done)
+    wall = sum(draw["wall_s"] for _, _, draw in done)
     info = {
         "trials": len(pooled),
-        "trials_run": sum(info["trials_run"] for _, _, info in done),
+        "trials_run": sum(draw["trials_run"] for _, _, draw in done),
         "wall_s": wall,
         "workers": workers,
         "simulated_s": simulated,

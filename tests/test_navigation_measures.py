@@ -134,3 +134,20 @@ def test_turns_are_split_by_run_position_and_outcome_in_the_stimulated_direction
     assert top["trial reached"]["n"] == 3 and top["trial failed"]["mean_deg"] == -4.0
     assert {g["group"]: g["mean_deg"] for g in rows[0]["groups"]}["first of a run"] == 10.0
     assert responses.turning_by_run_position([old]) == []
+
+
+def test_turns_by_run_position_take_other_kps_and_excluded_trials_when_asked():
+    """The report's measure is over the analysed Kp 0.5 navigations; ``kp=None`` takes every Kp and
+    ``analysed_only=False`` the excluded trials too (``tools/run_positions.py`` asks for both)."""
+    kept = _record(sides=["left"], freqs=[36], angles=[-30.0], turn_run_positions=[1])
+    other_kp = _record(kp=0.25, sides=["left"], freqs=[36], angles=[-10.0], turn_run_positions=[1])
+    excluded = _record(excluded=True, sides=["left"], freqs=[36], angles=[-2.0], turn_run_positions=[16])
+
+    def top(**kwargs):
+        rows = responses.turning_by_run_position([kept, other_kp, excluded], **kwargs)
+        return {g["group"]: (g["n"], g["mean_deg"]) for g in rows[3]["groups"]}
+
+    assert top()["first of a run"] == (1, 30.0) and top()["third or later"][0] == 0
+    assert top(kp=None)["first of a run"] == (2, 20.0) and top(kp=None)["third or later"][0] == 0
+    assert top(analysed_only=False)["third or later"] == (1, 2.0)
+    assert top(kp=None, analysed_only=False)["first of a run"] == (2, 20.0)

@@ -4,9 +4,9 @@
 
 For each sweep folder: the unilateral exclusions, the success over analysed trials, and per
 frequency bin the mean turning angle (in the stimulated direction) of the first stimulus of a
-run against the third or later, with the count of the latter. The report's own table
-(``experiments/responses.turning_by_run_position``) is this over the analysed Kp 0.5 navigations;
-this diagnostic takes every trial, so the excluded one-sided runs are in it
+run against the third or later, with the count of the latter. It is the report's own measure
+(``experiments/responses.turning_by_run_position``), which the report takes over the analysed
+Kp 0.5 navigations, here over every trial, so the excluded one-sided runs are in it
 (docs/measured.md, "Why the high bins and the one-sided runs go together").
 """
 
@@ -15,32 +15,22 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from beetle_sim.characterization import FREQUENCY_BINS_HZ, frequency_bin
 from beetle_sim.experiments.analysis import exclusion_counts
+from beetle_sim.experiments.responses import turning_by_run_position
 from beetle_sim.experiments.sweep import read_records
-from beetle_sim.stimuli import turn_sign
 
 
 def summary(out: Path) -> str:
     records = [r for f in sorted((out / "records").glob("*.jsonl")) for r in read_records(f)]
-    turns: dict[tuple[int, int], list[float]] = {}  # (bin, place: 1, 2 or 3 for third or later)
-    for r in records:
-        n = len(r["turning_angles_deg"])  # a trial's last stimulus may end it before its turn is measured
-        for angle, side, place, hz in zip(
-            r["turning_angles_deg"],
-            r["turn_sides"][:n],
-            r["turn_run_positions"][:n],
-            r["frequencies_hz"][:n],
-            strict=True,
-        ):
-            turns.setdefault((frequency_bin(hz), min(place, 3)), []).append(turn_sign(side) * angle)
-    e = exclusion_counts(records)
     cells = []
-    for k, (low, high) in enumerate(FREQUENCY_BINS_HZ):
-        first, later = turns.get((k, 1), []), turns.get((k, 3), [])
-        cells.append(f"{low}-{high} Hz {np.mean(first):.0f} / {np.mean(later):.0f} deg ({len(later)})")
+    for row in turning_by_run_position(records, kp=None, analysed_only=False):
+        groups = {g["group"]: g for g in row["groups"]}
+        first, later = groups["first of a run"], groups["third or later"]
+        cells.append(
+            f"{row['freq_low_hz']}-{row['freq_high_hz']} Hz "
+            f"{first['mean_deg']:.0f} / {later['mean_deg']:.0f} deg ({later['n']})"
+        )
+    e = exclusion_counts(records)
     success = 100.0 * e["successes"] / max(e["analysed"], 1)
     return f"{out}: unilateral {e['unilateral']}, success {success:.1f} %; 1st / 3rd+ of a run: " + "; ".join(cells)
 
