@@ -191,14 +191,22 @@ class ResponseParams:
     and genetically correlated with locomotor activity (Miyatake et al. 2004, Krams et al. 2014).
     Bracket 0.3-1.2."""
     escape_rate_per_s: float = 0.0
-    """Hazard of an escape bout (0: none): the beetle runs on at its stimulated speed and answers
+    """Hazard of an escape bout (0: none): the beetle runs on (``escape_speed_mm_s``) and answers
     no stimulus until the bout ends; a misoriented beetle leaves the floor in fewer than 15
     decisions. Bracket 0-1/60 per s: turns "with forward runs", an escape strategy (3.3, Domenici
     et al. 2008); cyborg insects that stop answering (Erickson et al. 2015: ~50 % reliable;
     Sanchez et al. 2015: 60 % repeatability); no rate is published."""
+    escape_speed_mm_s: float = 0.0
+    """Mean forward speed of an escape run (0: the beetle's free walking speed, as escapes ran
+    before this parameter existed); each beetle's own escape speed is scaled as its free speed
+    is. An escape is a stimulated run, not a walk: the same beetles' forward speed rises by
+    ~40 mm/s under elytra stimulation (Fig. 1F), and stimulated cockroaches ran at 3.9-5.6 cm/s
+    (Erickson et al. 2015). Assumption, bracket 39-56 mm/s (those runs; the body reaches
+    76 mm/s at full drive, docs/measured.md)."""
     escape_median_s: float = 5.0
     """Median escape-bout length (lognormal, log-SD ``ESCAPE_LOG_SD``); bracket 2-20 s (a run across the
-    130 mm between the path and the floor's edge takes ~5-10 s at 15-25 mm/s)."""
+    130 mm between the path and the floor's edge takes ~5-10 s at 15-25 mm/s, 2-3 s at the escape
+    speeds of ``escape_speed_mm_s``)."""
     antenna_miss_probability: float = 0.0
     """Chance an antenna stimulus gives no turn. Bracket 0-0.3: ~50 % of cockroaches responded
     reliably (Erickson et al. 2015), 60 % repeatability (Sanchez et al. 2015); Table S1's SDs hold
@@ -274,6 +282,7 @@ class ResponseParams:
             "elytra_feign_probability": (0.0, 1.0),
             "feign_median_s": (0.1, 3600.0),
             "escape_rate_per_s": (0.0, 1.0),
+            "escape_speed_mm_s": (0.0, 200.0),
             "escape_median_s": (0.1, 600.0),
             "activity_log_sd": (0.0, 3.0),
             "antenna_miss_probability": (0.0, 1.0),
@@ -862,7 +871,10 @@ class ResponseModel:
         since_run = self.dt * (self._steps_done[rows, None] - self._run_start_step[rows, None] + np.arange(1, n + 1))
         activity = p.rest_activity + (1.0 - p.rest_activity) * np.exp(-since_run / p.run_tau_s)
         moving = np.where(escaping, 1.0, walking * activity)
-        speed = self.free_speed[rows, None] * np.maximum(1.0 + p.speed_fluctuation * speed_noise, 0.0) * moving
+        pace = moving  # an escape runs at the escape speed (wandering as a walk at full activity does)
+        if p.escape_speed_mm_s > 0:
+            pace = np.where(escaping, p.escape_speed_mm_s / p.free_speed_mm_s, moving)
+        speed = self.free_speed[rows, None] * np.maximum(1.0 + p.speed_fluctuation * speed_noise, 0.0) * pace
         yaw = self.wander_sd[rows, None] * wander * moving
         if p.turn_bias_sd_deg_s > 0:  # the beetle's own lasting bias, while it moves
             yaw = yaw + self.turn_bias[rows, None] * moving

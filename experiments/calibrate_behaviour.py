@@ -81,12 +81,29 @@ SAW = (
 """What the calibrated profile saw (``assets/calibration_data.json``)."""
 
 
-def load_priors() -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-    """The calibrated parameters and their literature brackets (uniform priors)."""
-    data = json.loads((assets_dir() / "profiles" / "prior.json").read_text())["params"]
-    low = np.array([data[n]["bracket"][0] for n in CALIBRATED], dtype=float)
-    high = np.array([data[n]["bracket"][1] for n in CALIBRATED], dtype=float)
-    return CALIBRATED, low, high
+def calibrated_params(free: list[str] | tuple[str, ...] = ()) -> tuple[str, ...]:
+    """``CALIBRATED`` and the ``free`` parameters after it (``--free``): each one of the prior
+    profile's, with a bracket there, named once."""
+    repeated = sorted({n for n in free if n in CALIBRATED or list(free).count(n) > 1})
+    if repeated:
+        raise ValueError(f"--free must name a parameter not already calibrated, once; got {', '.join(repeated)} again")
+    return load_priors((*CALIBRATED, *free))[0]
+
+
+def load_priors(params: tuple[str, ...] = CALIBRATED) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """The calibrated parameters ``params`` and their literature brackets (uniform priors)."""
+    path = assets_dir() / "profiles" / "prior.json"
+    data = json.loads(path.read_text())["params"]
+    unbracketed = [n for n in params if "bracket" not in data.get(n, {})]
+    if unbracketed:
+        with_bracket = sorted(n for n, entry in data.items() if "bracket" in entry)
+        raise ValueError(
+            f"calibrated parameter(s) {', '.join(unbracketed)} have no bracket in {str(path)!r}; "
+            f"those with one: {', '.join(with_bracket)}"
+        )
+    low = np.array([data[n]["bracket"][0] for n in params], dtype=float)
+    high = np.array([data[n]["bracket"][1] for n in params], dtype=float)
+    return tuple(params), low, high
 
 
 def load_targets(path: Path | None = None) -> list[dict]:
@@ -152,9 +169,10 @@ def simulate_unit(job: tuple[int, dict, int]) -> dict:
     return {"index": index, "theta": theta, "stats": statistics(simulate(config)), "config_digest": config.digest()}
 
 
-def prior_draws(seed: int, count: int) -> list[dict]:
-    """Draws 0..count-1 from the prior; draw i depends on (seed, i) alone, so a bank extends."""
-    names, low, high = load_priors()
+def prior_draws(seed: int, count: int, params: tuple[str, ...] = CALIBRATED) -> list[dict]:
+    """Draws 0..count-1 from the prior of ``params``; draw i depends on (seed, i) alone, so a
+    bank extends."""
+    names, low, high = load_priors(params)
     out = []
     for i in range(count):
         u = np.random.default_rng([seed, i, 0xCA1B]).random(len(names))
@@ -177,11 +195,18 @@ def read_bank(path: Path) -> list[dict]:
     return rows
 
 
-def run_bank(out: Path, draws: int, seed: int, beetles: int, ex, progress=None) -> list[dict]:
-    """Simulate the draws not yet in ``out/bank.jsonl``, appending each as it finishes."""
+def run_bank(
+    out: Path, draws: int, seed: int, beetles: int, ex, progress=None, params: tuple[str, ...] = CALIBRATED
+) -> list[dict]:
+    """Simulate the draws of ``params`` not yet in ``out/bank.jsonl``, appending each as it finishes."""
     path = out / "bank.jsonl"
     done = read_bank(path)
-    for row in done:  # a bank resumes only under the simulator that began it
+    for row in done:  # a bank resumes only under the simulator, and over the parameters, that began it
+        if tuple(row["theta"]) != tuple(params):
+            raise ValueError(
+                f"{path}: draw {row['index']} calibrates {', '.join(row['theta'])}, not {', '.join(params)} "
+                "(another --free): give this bank a new --out"
+            )
         if row.get("config_digest") != draw_config(row["theta"], row["index"], beetles).digest():
             raise ValueError(
                 f"{path}: draw {row['index']} was simulated under another configuration (another --beetles, "
@@ -190,7 +215,7 @@ def run_bank(out: Path, draws: int, seed: int, beetles: int, ex, progress=None) 
             )
     path.write_text("".join(jsonio.dumps(r) + "\n" for r in done))  # drop a cut last line
     have = {r["index"] for r in done}
-    todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws)) if i not in have]
+    todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws, params)) if i not in have]
     with path.open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
             f.write(jsonio.dumps(row) + "\n")
@@ -201,8 +226,13 @@ def run_bank(out: Path, draws: int, seed: int, beetles: int, ex, progress=None) 
     return sorted(done, key=lambda r: r["index"])
 
 
+def bank_params(bank: list[dict]) -> tuple[str, ...]:
+    """The parameters a bank calibrates (each row's draw names them, in order)."""
+    return tuple(bank[0]["theta"])
+
+
 def _matrices(bank: list[dict], names: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    theta = np.array([[r["theta"][n] for n in CALIBRATED] for r in bank], dtype=float)
+    theta = np.array([[r["theta"][n] for n in bank_params(bank)] for r in bank], dtype=float)
     x = np.array([[r["stats"].get(n, math.nan) for n in names] for r in bank], dtype=float)
     # A cell with no successful trial has no navigation time: the bank's mean stands in for it.
     with warnings.catch_warnings():
@@ -246,7 +276,7 @@ def fit_posterior(
 
     names = [t["name"] for t in targets]
     theta, x = _matrices(bank, names)
-    _, low, high = load_priors()
+    _, low, high = load_priors(bank_params(bank))
     torch.manual_seed(seed)
     prior = BoxUniform(torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32))
     inference = NPE(prior=prior, show_progress_bars=False, tracker=_NoTracking())
@@ -266,31 +296,30 @@ def fit_posterior(
     return kept, float(1.0 - inside.mean())
 
 
-def write_posterior(samples: np.ndarray, path: Path) -> None:
-    """The final posterior's draws as CSV, one column per ``CALIBRATED`` parameter (what ``sweep
+def write_posterior(samples: np.ndarray, path: Path, params: tuple[str, ...]) -> None:
+    """The final posterior's draws as CSV, one column per calibrated parameter (what ``sweep
     --posterior-draws`` reads back, ``profiles.posterior_draws``)."""
     with path.open("w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(CALIBRATED)
+        writer.writerow(params)
         writer.writerows([repr(float(v)) for v in row] for row in samples)
 
 
-def point(samples: np.ndarray) -> dict:
+def point(samples: np.ndarray, params: tuple[str, ...]) -> dict:
     """The posterior's point estimate: each parameter's median."""
-    return {n: float(v) for n, v in zip(CALIBRATED, np.median(samples, axis=0), strict=True)}
+    return {n: float(v) for n, v in zip(params, np.median(samples, axis=0), strict=True)}
 
 
-def predictive(ex, samples: np.ndarray, draws: int, seed: int, beetles: int) -> list[dict]:
+def predictive(ex, samples: np.ndarray, params: tuple[str, ...], draws: int, seed: int, beetles: int) -> list[dict]:
     """Simulations at ``draws`` posterior samples (the first of a seeded shuffle), new seeds."""
     pick = np.random.default_rng([seed, 0x99C]).permutation(len(samples))[:draws]
     jobs = [
-        (10_000_000 + k, dict(zip(CALIBRATED, map(float, samples[j]), strict=True)), beetles)
-        for k, j in enumerate(pick)
+        (10_000_000 + k, dict(zip(params, map(float, samples[j]), strict=True)), beetles) for k, j in enumerate(pick)
     ]
     return [row for _, row in ex.stream(simulate_unit, jobs)]
 
 
-def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
+def _pairs_figure(samples: np.ndarray, params: tuple[str, ...], out: Path) -> Path:
     """A corner plot of the final posterior: each marginal on the diagonal, each pair below it,
     every axis over its prior bracket; tick labels on the outer row and column only."""
     from matplotlib.ticker import MaxNLocator
@@ -298,8 +327,8 @@ def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
     from beetle_sim.experiments.plotting import pyplot, save
 
     plt = pyplot()
-    _, low, high = load_priors()
-    n = len(CALIBRATED)
+    _, low, high = load_priors(params)
+    n = len(params)
     shown = samples[:500]  # enough to show each pair's shape, in a file of a few hundred kB
     fig = plt.figure(figsize=(1.3 * n, 1.3 * n))
     grid = fig.add_gridspec(n, n, left=0.07, right=0.99, bottom=0.08, top=0.96, wspace=0.08, hspace=0.08)
@@ -317,22 +346,25 @@ def _pairs_figure(samples: np.ndarray, out: Path) -> Path:
             ax.xaxis.set_major_locator(MaxNLocator(3, prune="both"))
             ax.tick_params(labelsize=6, labelbottom=i == n - 1, labelleft=j == 0 and i > 0)
             if i == n - 1:
-                ax.set_xlabel(CALIBRATED[j], fontsize=7, rotation=20, ha="right")
+                ax.set_xlabel(params[j], fontsize=7, rotation=20, ha="right")
             if j == 0 and i > 0:
-                ax.set_ylabel(CALIBRATED[i], fontsize=7)
+                ax.set_ylabel(params[i], fontsize=7)
     fig.suptitle("Final posterior: marginals (diagonal) and pairs, over the prior brackets")
-    # The grid's margins are set above: no layout pass over its 105 axes.
+    # The grid's margins are set above: no layout pass over its n (n + 1) / 2 axes.
     return save(fig, out / "posterior_pairs.png", dpi=70, layout=False)
 
 
-def loro_rows(targets, bank, ex, seed, beetles, predict_draws, max_epochs=None) -> tuple[list[dict], dict]:
-    """Each t_update row predicted by the posterior that did not see it (Table S2's columns)."""
+def loro_rows(
+    targets, bank, ex, seed, beetles, predict_draws, max_epochs=None, params: tuple[str, ...] = CALIBRATED
+) -> tuple[list[dict], dict]:
+    """Each t_update row predicted by the posterior that did not see it (Table S2's columns);
+    ``params``: the parameters ``bank`` calibrates."""
     rows, posteriors = [], {}
     for t_update in T_UPDATES:
         seen = [t for t in targets if t.get("t_update_s") != t_update]
         samples, leakage = fit_posterior(bank, seen, seed, max_epochs=max_epochs)
-        posteriors[str(t_update)] = {**point(samples), "leakage": leakage}
-        sims = predictive(ex, samples, predict_draws, seed + int(10 * t_update), beetles)
+        posteriors[str(t_update)] = {**point(samples, params), "leakage": leakage}
+        sims = predictive(ex, samples, params, predict_draws, seed + int(10 * t_update), beetles)
         for kp in (0.25, 0.5, 0.75):
             row = {"t_update_s": t_update, "kp": kp}
             for short, column in MEASURES.items():
@@ -392,6 +424,14 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also write assets/profiles/calibrated.json and calibrated_posterior.csv (its draws)",
     )
+    p.add_argument(
+        "--free",
+        action="append",
+        default=[],
+        metavar="PARAM",
+        help="also calibrate this prior-profile parameter over its bracket in assets/profiles/prior.json "
+        f"(repeat for several; always calibrated: {', '.join(CALIBRATED)})",
+    )
     add_seed(p, help="prior draws, network training and predictive simulations")
     add_workers(p)
     p.add_argument("--out", type=output_folder, default=Path("out/calibration"), help="output folder")
@@ -402,22 +442,23 @@ def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
     targets = load_targets()
+    params = calibrated_params(args.free)
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     with exclusive(args.out, "calibration"), executor(args) as ex:
         have = len(read_bank(args.out / "bank.jsonl"))
         with tqdm(total=args.draws, initial=min(have, args.draws), desc="bank", unit="draw", disable=None) as bar:
-            bank = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update)
+            bank = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update, params)
         bank = [r for r in bank if r["index"] < args.draws]
         bank_s = time.perf_counter() - started
         samples, leakage = fit_posterior(bank, targets, args.seed, max_epochs=args.max_epochs)
-        estimate = point(samples)
-        checks = predictive(ex, samples, args.predictive, args.seed, args.beetles)
+        estimate = point(samples, params)
+        checks = predictive(ex, samples, params, args.predictive, args.seed, args.beetles)
         loro, loro_points = loro_rows(
-            targets, bank, ex, args.seed, args.beetles, args.predictive, max_epochs=args.max_epochs
+            targets, bank, ex, args.seed, args.beetles, args.predictive, max_epochs=args.max_epochs, params=params
         )
-    write_posterior(samples, args.out / "posterior_samples.csv")
-    figure = _pairs_figure(samples, args.out)
+    write_posterior(samples, args.out / "posterior_samples.csv", params)
+    figure = _pairs_figure(samples, params, args.out)
     with (args.out / "loro_table_s2.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=TABLE_S2_COLUMNS, extrasaction="ignore", restval="")
         writer.writeheader()
@@ -440,7 +481,7 @@ def run(args: argparse.Namespace) -> dict:
         "description": "The final posterior's median of the behaviour parameters (beetle-sim calibrate-behaviour), "
         "on top of the prior profile's other values.",
         "saw": list(SAW),
-        "bank": {"draws": len(bank), "seed": args.seed, "beetles": args.beetles},
+        "bank": {"draws": len(bank), "seed": args.seed, "beetles": args.beetles, "calibrated": list(params)},
         "params": {
             **json.loads((assets_dir() / "profiles" / "prior.json").read_text())["params"],
             **{n: {"value": v, "source": "final posterior median (calibrate-behaviour)"} for n, v in estimate.items()},
@@ -449,7 +490,7 @@ def run(args: argparse.Namespace) -> dict:
     (args.out / "calibrated.json").write_text(json.dumps(profile, indent=1) + "\n")
     if args.install:
         (assets_dir() / "profiles" / "calibrated.json").write_text(json.dumps(profile, indent=1) + "\n")
-        write_posterior(samples, posterior_path("calibrated"))
+        write_posterior(samples, posterior_path("calibrated"), params)
     result = {
         "reachability": reachability(bank, targets),
         "bank_draws": len(bank),

@@ -232,3 +232,8 @@ def test_an_escaping_beetle_runs_on_and_answers_nothing(params):
     assert np.all(speed[~escaping, -1] < 0.2 * free[~escaping])  # the others rest
     yaw, _ = model.deliver(rows, [AntennaStimulus("left", 30.0)] * 40)
     assert np.all(yaw[escaping] == 0.0) and np.all(yaw[~escaping] < 0.0)
+    fast = _model(replace(p, escape_speed_mm_s=45.0), rows=40)  # an escape run at its own speed
+    _, fast_speed = fast.advance(rows, np.full(40, 5000))
+    assert np.array_equal(fast._escaping, escaping)  # the same bouts: the speed draws nothing
+    assert np.allclose(fast_speed[escaping, -1], free[escaping] * 45.0 / p.free_speed_mm_s)
+    assert np.array_equal(fast_speed[~escaping], speed[~escaping])

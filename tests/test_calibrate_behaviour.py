@@ -45,6 +45,21 @@ def test_a_bank_begun_under_another_configuration_is_refused(tmp_path):
     assert cb.run_bank(tmp_path, 1, 0, 19, ex=None) == [row]  # the same simulator resumes
 
 
+def test_free_parameters_are_the_prior_profiles_bracketed_ones_and_a_bank_keeps_its_own(tmp_path):
+    assert cb.calibrated_params(["escape_speed_mm_s"]) == (*cb.CALIBRATED, "escape_speed_mm_s")
+    with pytest.raises(ValueError, match="escape_speed_mm_s again"):
+        cb.calibrated_params(["escape_speed_mm_s", "escape_speed_mm_s"])
+    with pytest.raises(ValueError, match="yaw_rate_scale again"):
+        cb.calibrated_params(["yaw_rate_scale"])
+    with pytest.raises(ValueError, match=r"wings have no bracket in .*prior\.json.*with one: .*escape_speed_mm_s"):
+        cb.calibrated_params(["wings"])
+    theta = cb.prior_draws(0, 1)[0]
+    row = {"index": 0, "theta": theta, "stats": {}, "config_digest": cb.draw_config(theta, 0, 19).digest()}
+    (tmp_path / "bank.jsonl").write_text(json.dumps(row) + "\n")
+    with pytest.raises(ValueError, match=r"draw 0 calibrates yaw_rate_scale, .*fraction, not .*escape_speed_mm_s"):
+        cb.run_bank(tmp_path, 1, 0, 19, ex=None, params=cb.calibrated_params(["escape_speed_mm_s"]))
+
+
 def test_a_bank_begun_under_another_prior_profile_is_refused(tmp_path, monkeypatch):
     from beetle_sim.experiments import protocol
 
@@ -75,7 +90,7 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
         _, low, high = cb.load_priors()
         return np.tile((low + high) / 2, (20, 1)), 0.0
 
-    def fake_predictive(ex, samples, draws, seed, beetles):
+    def fake_predictive(ex, samples, params, draws, seed, beetles):
         return [{"stats": dict.fromkeys((t["name"] for t in cb.load_targets()), 1.0)}]
 
     monkeypatch.setattr(cb, "fit_posterior", fake_fit)
@@ -87,7 +102,7 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
         assert any(n.startswith("s2/") for n in names) and "exclusions/unilateral" in names
 
 
-def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True):
+def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED):
     """The command on a tiny bank; then the bank cut as if interrupted after six draws and
     resumed (by the command again, or by its bank step alone), ending with the same draws."""
     from beetle_sim.executor import Executor
@@ -101,7 +116,8 @@ def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True):
     profile = json.loads((out / "calibrated.json").read_text())
     assert profile["profile"] == "calibrated" and "Table S2 (all nine cells)" in profile["saw"]
     posterior = (out / "posterior_samples.csv").read_text().splitlines()  # what --install ships
-    assert posterior[0].split(",") == list(cb.CALIBRATED) and len(posterior) > 1
+    assert posterior[0].split(",") == list(params) and len(posterior) > 1
+    assert profile["bank"]["calibrated"] == list(params)
     lines = (out / "loro_table_s2.csv").read_text().splitlines()
     assert lines[0].startswith("t_update_s,kp,success_rate_pct") and len(lines) == 10
     summary = json.loads((out / "summary.json").read_text())
@@ -110,7 +126,7 @@ def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True):
         assert main([*args, "--out", str(out)]) == 0
     else:
         with Executor(1) as ex:
-            assert len(cb.run_bank(out, 10, 0, 1, ex)) == 10
+            assert len(cb.run_bank(out, 10, 0, 1, ex, params=params)) == 10
     assert (out / "bank.jsonl").read_text().splitlines() == bank
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal"]  # nothing (sbi's logs) in the working folder
     return summary
@@ -119,8 +135,12 @@ def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True):
 def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     """The whole command on a tiny bank, its networks' training capped, and its bank resumed (the
     slow test below trains the networks to sbi's stopping rule and resumes with the command)."""
-    summary = _small_calibration(tmp_path, monkeypatch, "--max-epochs", "3", resume_with_cli=False)
-    assert set(summary["posterior_median"]) == set(cb.CALIBRATED)
+    free = ("--free", "escape_speed_mm_s")  # one parameter more than the default set
+    params = (*cb.CALIBRATED, "escape_speed_mm_s")
+    summary = _small_calibration(
+        tmp_path, monkeypatch, "--max-epochs", "3", *free, resume_with_cli=False, params=params
+    )
+    assert set(summary["posterior_median"]) == set(params)
 
 
 @pytest.mark.slow
