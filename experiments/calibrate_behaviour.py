@@ -84,10 +84,11 @@ SAW = (
 def calibrated_params(free: list[str] | tuple[str, ...] = ()) -> tuple[str, ...]:
     """``CALIBRATED`` and the ``free`` parameters after it (``--free``): each one of the prior
     profile's, with a bracket there, named once."""
-    repeated = sorted({n for n in free if n in CALIBRATED or list(free).count(n) > 1})
+    names = (*CALIBRATED, *free)
+    repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise ValueError(f"--free must name a parameter not already calibrated, once; got {', '.join(repeated)} again")
-    return load_priors((*CALIBRATED, *free))[0]
+    return load_priors(names)[0]
 
 
 def load_priors(params: tuple[str, ...] = CALIBRATED) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
@@ -354,12 +355,9 @@ def _pairs_figure(samples: np.ndarray, params: tuple[str, ...], out: Path) -> Pa
     return save(fig, out / "posterior_pairs.png", dpi=70, layout=False)
 
 
-def loro_rows(
-    targets, bank, ex, seed, beetles, predict_draws, max_epochs=None, params: tuple[str, ...] = CALIBRATED
-) -> tuple[list[dict], dict]:
-    """Each t_update row predicted by the posterior that did not see it (Table S2's columns);
-    ``params``: the parameters ``bank`` calibrates."""
-    rows, posteriors = [], {}
+def loro_rows(targets, bank, ex, seed, beetles, predict_draws, max_epochs=None) -> tuple[list[dict], dict]:
+    """Each t_update row predicted by the posterior that did not see it (Table S2's columns)."""
+    rows, posteriors, params = [], {}, bank_params(bank)
     for t_update in T_UPDATES:
         seen = [t for t in targets if t.get("t_update_s") != t_update]
         samples, leakage = fit_posterior(bank, seen, seed, max_epochs=max_epochs)
@@ -455,7 +453,7 @@ def run(args: argparse.Namespace) -> dict:
         estimate = point(samples, params)
         checks = predictive(ex, samples, params, args.predictive, args.seed, args.beetles)
         loro, loro_points = loro_rows(
-            targets, bank, ex, args.seed, args.beetles, args.predictive, max_epochs=args.max_epochs, params=params
+            targets, bank, ex, args.seed, args.beetles, args.predictive, max_epochs=args.max_epochs
         )
     write_posterior(samples, args.out / "posterior_samples.csv", params)
     figure = _pairs_figure(samples, params, args.out)

@@ -95,7 +95,8 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
 
     monkeypatch.setattr(cb, "fit_posterior", fake_fit)
     monkeypatch.setattr(cb, "predictive", fake_predictive)
-    rows, _ = cb.loro_rows(cb.load_targets(), [], None, 0, 19, 1)
+    bank = [{"theta": cb.prior_draws(0, 1)[0]}]  # the parameters it calibrates; the fit is faked
+    rows, _ = cb.loro_rows(cb.load_targets(), bank, None, 0, 19, 1)
     assert len(rows) == 9
     for t_update, names in seen.items():
         assert not any(n.startswith(f"s2/{t_update:g}/") for n in names)
