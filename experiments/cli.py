@@ -7,6 +7,7 @@ line of stdout, after the human-readable lines, so scripts can read it with ``ta
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 
@@ -77,5 +78,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def console() -> None:
+    """The ``beetle-sim`` program: ``main``, and after Ctrl-C on a run that used Ray an exit that
+    skips the C-level exit handlers. Ray 2.61's own (``CoreWorkerProcess::HandleAtExit``) frees
+    the driver's core worker while its event thread may still run a periodic metrics task, and
+    the process then dies of SIGSEGV instead of exiting 130 (about one interrupted run in five
+    here: ``tools/ctrl_c_repeat.py``). Ray is shut down first, as the normal exit would (a no-op
+    if the command already did); what the command wrote is closed by then, records fsynced."""
+    try:
+        code = main()
+    except SystemExit as stop:
+        if stop.code == 130 and "ray" in sys.modules:
+            import ray
+
+            ray.shutdown()
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
+        raise
+    raise SystemExit(code)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    console()

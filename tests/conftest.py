@@ -1,4 +1,5 @@
 import os
+import signal
 import time
 from pathlib import Path
 
@@ -26,6 +27,14 @@ def _descendants(pid: int) -> list[tuple[int, str]]:
     # multiprocessing's resource tracker lives exactly as long as this process (it exits on the
     # end of its pipe from us), so it does not outlive the suite.
     return [(p, c) for p, c in found if "resource_tracker" not in c]
+
+
+def interruptible() -> None:
+    """``preexec_fn`` for a child a test sends SIGINT: Ctrl-C's default action there, whatever
+    this process inherited. A shell without job control starts ``cmd &`` with SIGINT ignored,
+    and Python then keeps it ignored in every child, so the signal would be lost and the test
+    fail by how the suite was launched (``nohup pytest &``), not by the code."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def pytest_sessionfinish(session, exitstatus):

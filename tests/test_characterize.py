@@ -259,7 +259,11 @@ def test_ctrl_c_stops_a_characterisation_at_once(tmp_path):
     import time
 
     args = ["characterize", "--beetles", "8", "--stimuli", "300", "--workers", "2", "--out", str(tmp_path)]
-    proc = subprocess.Popen([*EXE, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    from tests.conftest import interruptible
+
+    proc = subprocess.Popen(
+        [*EXE, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, preexec_fn=interruptible
+    )
     everything = _ray_workers(proc)
     time.sleep(2.0)
     started = time.time()

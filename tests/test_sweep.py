@@ -119,12 +119,14 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, small_sweep):
 def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path, small_sweep):
     """SIGINT mid-sweep on embedded Ray: exit 130 with the resume hint within seconds, Ray's
     processes gone; the rerun ends with the table of an uninterrupted run."""
-    from tests.conftest import _descendants
+    from tests.conftest import _descendants, interruptible
     from tests.test_characterize import _alive
 
     whole, broken = small_sweep[0], tmp_path / "broken"
     args = [*EXE, "sweep", *SMALL, "--workers", "2", "--out", str(broken)]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, preexec_fn=interruptible
+    )
     deadline = time.time() + 120
     while time.time() < deadline and not (record_file(broken, 0).is_file() or record_file(broken, 1).is_file()):
         time.sleep(0.05)
