@@ -135,7 +135,7 @@ def report_md(
     freq,
     checks,
     exclusions,
-    figures: list[Path],
+    figures: list[Path] | None,
     sweep_info: dict,
     outcomes=None,
     measured: dict | None = None,
@@ -249,7 +249,9 @@ def report_md(
             f"{_cell(100 * f['share_at_40_hz'], 0)} % |"
         )
     lines += ["", "## Figures", ""]
-    for fig in figures:
+    if figures is None:
+        lines += ["Not drawn for this variant of a sweep (`beetle-sim sweep --variant-figures` draws them).", ""]
+    for fig in figures or ():
         lines += [f"![{fig.stem}]({fig.name})", ""]
     lines += [
         "## Where the simulation and the paper differ",
@@ -443,8 +445,10 @@ def compare_md(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_sweep_outputs(records: list[dict], config: SweepConfig, out: Path, sweep_info: dict) -> dict:
-    """Write table_s2.csv, comparison.md, report.md and the figures into ``out``."""
+def write_sweep_outputs(
+    records: list[dict], config: SweepConfig, out: Path, sweep_info: dict, draw_figures: bool = True
+) -> dict:
+    """Write table_s2.csv, comparison.md, report.md and (if ``draw_figures``) the figures into ``out``."""
     rows = analysis.table_s2(records)
     stats = analysis.statistics(records)
     freq = analysis.frequency_summary(records)
@@ -454,7 +458,7 @@ def write_sweep_outputs(records: list[dict], config: SweepConfig, out: Path, swe
     measured = responses.summary(records)
     analysis.write_table_s2(rows, out / "table_s2.csv")
     (out / "comparison.md").write_text(comparison_md(rows))
-    figs = figures.all_figures(records, rows, stats, out)
+    figs = figures.all_figures(records, rows, stats, out) if draw_figures else None
     sweep_info = {**sweep_info, "discussion": discussion(rows, checks, records, exclusions, outcomes)}
     (out / "report.md").write_text(
         report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes, measured)
@@ -469,5 +473,5 @@ def write_sweep_outputs(records: list[dict], config: SweepConfig, out: Path, swe
         "outcomes": outcomes,
         "responses": measured,
         "overall_success_pct": overall,
-        "figures": [str(f) for f in figs],
+        "figures": [str(f) for f in figs or ()],
     }

@@ -60,6 +60,12 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         help="also run the sweep at each of the first N draws of the profile's posterior (calibrated: "
         "assets/profiles/calibrated_posterior.csv; --set values stay on top) and pool them (posterior/)",
     )
+    p.add_argument(
+        "--variant-figures",
+        action="store_true",
+        help="draw the figures in every --vary and --posterior-draws folder too (by default only the main "
+        "sweep's and the pooled posterior's are drawn; each folder always has its table and report)",
+    )
     p.add_argument("--out", type=output_folder, required=True)
     p.set_defaults(run=run_sweep_cmd)
 
@@ -118,9 +124,10 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         return _run(args, config, reruns, ex)
 
 
-def _rerun(config: SweepConfig, reruns: list, ex) -> list[tuple[dict, list[dict], dict]]:
-    """Each rerun's sweep, resumable in its own folder, and its outputs written there: (its row
-    of the table, its records, its sweep info) in order. Ray stops after the last."""
+def _rerun(config: SweepConfig, reruns: list, ex, figures: bool) -> list[tuple[dict, list[dict], dict]]:
+    """Each rerun's sweep, resumable in its own folder, and its outputs written there (the figures
+    if ``figures``): (its row of the table, its records, its sweep info) in order. Ray stops after
+    the last."""
     done = []
     for i, (label, value, changed, folder) in enumerate(reruns):
         varied = replace(config, response_overrides=changed)
@@ -128,7 +135,11 @@ def _rerun(config: SweepConfig, reruns: list, ex) -> list[tuple[dict, list[dict]
         if i == len(reruns) - 1:
             ex.release()
         done.append(
-            ({"param": label, "value": value, **write_sweep_outputs(records, varied, folder, info)}, records, info)
+            (
+                {"param": label, "value": value, **write_sweep_outputs(records, varied, folder, info, figures)},
+                records,
+                info,
+            )
         )
     return done
 
@@ -150,7 +161,7 @@ def _run(args: argparse.Namespace, config: SweepConfig, reruns: list, ex) -> dic
     print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {len(result['figures'])} figures")
     result.update({**info, "config": config.to_dict()})
 
-    done = _rerun(config, reruns, ex)
+    done = _rerun(config, reruns, ex, args.variant_figures)
     if done and not args.posterior_draws:
         sensitivity = [row for row, _, _ in done]
         label = f"(profile {config.profile}{', with --set' if config.response_overrides else ''})"

@@ -199,6 +199,8 @@ def test_sensitivity_run_tabulates_each_variant_and_marks_it(tmp_path, capsys):
     assert f"| {e['analysed']} | {e['analysed'] - e['successes']} | {e['unilateral']} | {e['marker_loss']} |" in rows[1]
     sub = (out / "vary" / "wander_yaw_sd_deg_s=16" / "report.md").read_text()
     assert "| `wander_yaw_sd_deg_s` | 16.0 (varied) |" in sub
+    assert "Not drawn for this variant" in sub and not list((out / "vary").rglob("*.png"))  # by default
+    assert len(list(out.glob("*.png"))) == len(result["figures"]) == 6  # the main sweep's are drawn
     wander = load_profile("calibrated").overrides["wander_yaw_sd_deg_s"]
     assert f"| `wander_yaw_sd_deg_s` | {wander!r} (profile calibrated) |" in (out / "report.md").read_text()
 
@@ -427,9 +429,12 @@ def test_a_sweep_runs_at_posterior_draws_and_pools_them(tmp_path, capsys):
         "| (paper, 2.5 and Table S2)",
     ]
     assert "draws 0-1 of calibrated_posterior.csv" in (out / "posterior" / "pooled" / "report.md").read_text()
-    main(args)  # everything resumes: no trial runs again
+    assert not list((out / "posterior").glob("draw_*/*.png")) and list((out / "posterior" / "pooled").glob("*.png"))
+    main([*args, "--variant-figures"])  # everything resumes: no trial runs again; the draws' figures drawn
     assert "posterior: 2 draws" in capsys.readouterr().out
     assert all(len(read_records(f)) == 3 for f in (out / "posterior").glob("draw_*/records/*.jsonl"))
+    for k in range(2):
+        assert len(list((out / "posterior" / f"draw_{k:03d}").glob("*.png"))) == 6
 
 
 def test_posterior_draws_are_refused_by_name_where_there_are_none_or_too_many(tmp_path, capsys, monkeypatch):
