@@ -15,8 +15,12 @@ saturated level ~100 ms after onset, given the assumed latency), and the elytra 
 
 What a Table S1 cell's angle includes, in the emulation as in the physics: the contralateral
 response over the turn window, the beetle's own heading wander over it (an Ornstein-Uhlenbeck
-yaw rate, integrated exactly), beetle and stimulus gain variability, and the session's
-attenuation as the protocol's stimuli accumulate.
+yaw rate, integrated exactly), beetle and stimulus gain variability, the session's attenuation
+as the protocol's stimuli accumulate, and the responses that fail (``antenna_miss_probability``:
+no turn, the wander alone; ``antenna_stop_probability``: the beetle stops, no turn and no
+wander; both times the session's ``failure_fatigue``), drawn from their own random numbers, so
+that without them nothing else changes. Freezes and escapes, which depend on the time between
+stimuli, are not emulated (``characterize`` runs them).
 """
 
 from __future__ import annotations
@@ -62,17 +66,19 @@ class _Emulation:
     duration: np.ndarray  # the train durations the protocol delivered, s
     bin: np.ndarray
     attenuation: np.ndarray
+    lost: np.ndarray  # the session's mean lost responsiveness after each stimulus (failure_fatigue's measure)
     z_beetle: np.ndarray
     z_stimulus: np.ndarray
     wander_deg: np.ndarray  # heading wander over the turn window, deg (already scaled)
     elytra_attenuation: np.ndarray
     elytra_duration_s: float  # the protocol's elytra train, s
     z_realisation: np.ndarray  # standard normals for the body's scatter about its realisation curve
+    u_failure: np.ndarray  # uniforms deciding which responses fail (a stream of their own)
 
 
 def _emulate(params: ResponseParams, protocol: CharacterizationProtocol, beetles: int, seed: int) -> _Emulation:
     rng = np.random.default_rng([seed, 0xF17])
-    side, freq, dur, att, zb, wander = [], [], [], [], [], []
+    side, freq, dur, att, lost, zb, wander = [], [], [], [], [], [], []
     elytra_att, elytra_dur = [], set()
     wander_sd = ou_integral_sd(protocol.turn_window_s, params.wander_tau_s)
     for b in range(beetles):
@@ -88,6 +94,7 @@ def _emulate(params: ResponseParams, protocol: CharacterizationProtocol, beetles
                 freq.append(stim.frequency_hz)
                 dur.append(stim.duration_s)
                 att.append(m)
+                lost.append(1.0 - float(session.level.mean()))  # as ResponseModel.fatigue, after registering
                 zb.append(z_sides[k])
                 wander.append(traits.wander_yaw_sd_deg_s * wander_sd)
             elif isinstance(stim, ElytraStimulus):
@@ -103,12 +110,14 @@ def _emulate(params: ResponseParams, protocol: CharacterizationProtocol, beetles
         duration=np.array(dur),
         bin=np.array([frequency_bin(f) for f in freq]),
         attenuation=np.array(att),
+        lost=np.array(lost),
         z_beetle=np.array(zb),
         z_stimulus=rng.standard_normal(n),
         wander_deg=np.array(wander) * rng.standard_normal(n),
         elytra_attenuation=np.array(elytra_att),
         elytra_duration_s=elytra_dur.pop() if elytra_dur else ElytraStimulus.duration_s,
         z_realisation=rng.standard_normal(n),
+        u_failure=np.random.default_rng([seed, 0xFA1]).random(n),
     )
 
 
@@ -118,8 +127,9 @@ def emulated_angles(
     protocol: CharacterizationProtocol,
     realisation: dict | None = None,
 ) -> np.ndarray:
-    """Signed turning angles (deg) for the emulated stimuli: commanded, then passed through the
-    body's realisation curve (``measure_realisation``; identity at the model level)."""
+    """Signed turning angles (deg) for the emulated stimuli: commanded (the wander alone for a
+    missed response, nothing for a stop), then passed through the body's realisation curve
+    (``measure_realisation``; identity at the model level)."""
     # Each stimulus's response integrated over the turn window, for the train it was delivered.
     durations, which = np.unique(emu.duration, return_inverse=True)
     integral = np.array(
@@ -141,6 +151,13 @@ def emulated_angles(
     )
     saturated = np.maximum(saturated, 0.0)
     commanded = sign * saturated * gain * emu.attenuation * integral + emu.wander_deg
+    if params.antenna_miss_probability > 0 or params.antenna_stop_probability > 0:
+        # As ResponseModel._answered: the miss first, the stop in the next slice of the same uniform.
+        fatigue = 1.0 + params.failure_fatigue * emu.lost
+        miss = np.minimum(params.antenna_miss_probability * fatigue, 1.0)
+        stop = np.minimum(params.antenna_stop_probability * fatigue, 1.0 - miss)
+        u = emu.u_failure
+        commanded = np.where(u < miss, emu.wander_deg, np.where(u < miss + stop, 0.0, commanded))
     if realisation is None:
         return commanded
     return realise(commanded, realisation) + realisation["residual_sd_deg"] * emu.z_realisation

@@ -12,7 +12,7 @@ from beetle_sim.beetle import Beetles
 from beetle_sim.characterization import CharacterizationProtocol, frequency_bin
 from beetle_sim.drive_map import load_drive_map
 from beetle_sim.experiments.cli import main
-from beetle_sim.fit import _emulate, _Emulation, cell_stats, emulated_angles, stored_realisation
+from beetle_sim.fit import _emulate, _Emulation, cell_stats, emulated_angles, profile_likelihood, stored_realisation
 from beetle_sim.model_files import assets_dir
 from beetle_sim.reference import load_table_s1
 from beetle_sim.response import load_response_params
@@ -144,16 +144,34 @@ def test_the_fits_emulated_turn_is_the_response_models_turn(side, frequency_hz):
         duration=np.array([stimulus.duration_s]),
         bin=np.array([frequency_bin(frequency_hz)]),
         attenuation=np.ones(1),
+        lost=np.zeros(1),
         z_beetle=np.zeros(1),
         z_stimulus=np.zeros(1),
         wander_deg=np.zeros(1),
         elytra_attenuation=np.ones(1),
         elytra_duration_s=0.2,
         z_realisation=np.zeros(1),
+        u_failure=np.full(1, 0.5),
     )
     emulated = float(emulated_angles(params, one, protocol)[0])
     assert abs(simulated) > 5.0
     assert simulated == pytest.approx(emulated, rel=0.01)  # a 10 ms Riemann sum of the closed form
+    # A response that fails: missed (the wander alone, none here) or a stop; 0.5 < 0.6 misses,
+    # 0.5 < 0.2 + 0.4 stops, as ResponseModel._answered slices one uniform.
+    for failing in (
+        {"antenna_miss_probability": 0.6},
+        {"antenna_miss_probability": 0.2, "antenna_stop_probability": 0.4},
+    ):
+        assert emulated_angles(replace(params, **failing), one, protocol)[0] == 0.0
+    assert emulated_angles(replace(params, antenna_miss_probability=0.4), one, protocol)[0] == emulated
+
+
+def test_the_profile_tells_which_failure_rates_table_s1_allows():
+    """Table S1's cells weigh the responses that fail (the fit's emulation holds them): with the
+    turning parameters refitted at each rate, a 10 % miss rate fits as well as none, 30 % does not."""
+    rows = profile_likelihood("antenna_miss_probability", [0.0, 0.1, 0.3], beetles=200)
+    ratio = {r["value"]: r["likelihood_ratio"] for r in rows}
+    assert ratio[0.3] > 10.0 and ratio[0.1] < 4.0 and ratio[0.0] < 6.0
 
 
 def test_calibrate_regenerates_a_usable_drive_map(tmp_path, capsys):
