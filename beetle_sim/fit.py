@@ -138,7 +138,7 @@ def emulated_angles(
             for d in durations
         ]
     )[which]
-    sd = np.array(params.gain_log_sd)[emu.side]
+    sd = np.array(params.response_gain_log_sd)[emu.side]
     a = params.inter_beetle_fraction
     gain = np.exp(math.sqrt(a) * sd * emu.z_beetle - 0.5 * a * sd**2) * np.exp(
         math.sqrt(1 - a) * sd * emu.z_stimulus - 0.5 * (1 - a) * sd**2

@@ -67,6 +67,14 @@ class ResponseParams:
     measured there. Bracket 0.8-2.0 (assumption)."""
     gain_log_sd: tuple[float, float] = (0.5, 0.6)
     """Fitted: log-SD of the response gain, beetles and stimuli together (Table S1 SDs)."""
+    gain_sd_scale: float = 1.0
+    """Multiplies the fitted gain log-SDs on both sides (1: the characterisation fit, which has no
+    failing responses). A beetle whose responses sometimes fail needs less gain spread for the
+    same Table S1 cells: refitted with the prior profile's miss and stop rates and fatigue
+    (``tools/refit_under_profile.py prior``), the log-SDs fall from 0.55 / 0.86 to 0.17 / 0.55,
+    x 0.30 and x 0.64 (the calibrated profile's rates: x 0.21 and x 0.63). The behaviour
+    calibration fits this scale to Table S1 as measured in the navigations, as it does
+    ``yaw_rate_scale``. Bracket 0.2-1.0 (from the lowest of those ratios to none; assumption)."""
     inter_beetle_fraction: float = 0.5
     """Assumption: share of that log-variance between beetles (the rest is stimulus to
     stimulus); Table S1 pools both and cannot separate them."""
@@ -207,6 +215,11 @@ class ResponseParams:
     """Median escape-bout length (lognormal, log-SD ``ESCAPE_LOG_SD``); bracket 2-20 s (a run across the
     130 mm between the path and the floor's edge takes ~5-10 s at 15-25 mm/s, 2-3 s at the escape
     speeds of ``escape_speed_mm_s``)."""
+    escape_answer_probability: float = 0.0
+    """Chance that an escaping beetle answers a stimulus as a walking one would (0: an escape
+    answers none, as before this parameter existed). The paper's turns came "with forward runs"
+    (3.3): a running beetle still turned; cyborg responses were ~50 % reliable (Erickson et al.
+    2015). Assumption, bracket 0-1 (no rate is published)."""
     antenna_miss_probability: float = 0.0
     """Chance an antenna stimulus gives no turn. Bracket 0-0.3: ~50 % of cockroaches responded
     reliably (Erickson et al. 2015), 60 % repeatability (Sanchez et al. 2015); Table S1's SDs hold
@@ -221,6 +234,11 @@ class ResponseParams:
     multiplied by 1 + failure_fatigue x (lost responsiveness, mean over channels), which recovers in
     the rests. Bracket 0-10: Fig. S5A, failures +~23 points from trials 1-4 to 9-12, "recover
     partly" (the trend only)."""
+
+    @property
+    def response_gain_log_sd(self) -> tuple[float, float]:
+        """The gain log-SDs a beetle is drawn with: the fitted ones times ``gain_sd_scale``."""
+        return (self.gain_sd_scale * self.gain_log_sd[0], self.gain_sd_scale * self.gain_log_sd[1])
 
     def __post_init__(self) -> None:
         value = self.gain_log_sd
@@ -284,6 +302,8 @@ class ResponseParams:
             "escape_rate_per_s": (0.0, 1.0),
             "escape_speed_mm_s": (0.0, 200.0),
             "escape_median_s": (0.1, 600.0),
+            "escape_answer_probability": (0.0, 1.0),
+            "gain_sd_scale": (0.0, 3.0),
             "activity_log_sd": (0.0, 3.0),
             "antenna_miss_probability": (0.0, 1.0),
             "antenna_stop_probability": (0.0, 1.0),
@@ -388,7 +408,7 @@ def draw_traits(params: ResponseParams, beetle_id: int, population_seed: int = 0
     if isinstance(beetle_id, bool) or not isinstance(beetle_id, (int, np.integer)) or beetle_id < 0:
         raise ValueError(f"beetle_id must be an integer >= 0, got {beetle_id!r}")
     rng = np.random.default_rng([int(population_seed), int(beetle_id), 0xBEE7])
-    inter = [math.sqrt(params.inter_beetle_fraction) * sd for sd in params.gain_log_sd]
+    inter = [math.sqrt(params.inter_beetle_fraction) * sd for sd in params.response_gain_log_sd]
     z_left, z_right = correlated_sides(rng.standard_normal(2), params.antenna_side_correlation)
     left, right = (float(lognormal_from_normal(z, sd)) for sd, z in zip(inter, (z_left, z_right), strict=True))
     return BeetleTraits(
@@ -627,9 +647,9 @@ class ResponseModel:
     def start_trial(self, k: int, rng: np.random.Generator) -> None:
         """Start row ``k``'s trial now (its session clock), its random streams from ``rng``."""
         # stimulus gains, speed, wander, pauses, freezes, failed responses, escapes, death
-        # feigning (each as before the later ones existed: spawn's children do not depend on
-        # how many are taken)
-        streams = rng.spawn(8)
+        # feigning, answers during escapes (each as before the later ones existed: spawn's
+        # children do not depend on how many are taken)
+        streams = rng.spawn(9)
         self._streams[k] = streams
         self.trial_start_clock_s[k] = self.session.clock_s[k]
         self._speed_state[k] = float(streams[1].standard_normal())
@@ -699,7 +719,7 @@ class ResponseModel:
         fatigue = self.fatigue(rows)  # after the registration: the attenuation it leaves
         intra_sd = np.where(
             antenna,
-            math.sqrt(1.0 - p.inter_beetle_fraction) * np.asarray(p.gain_log_sd)[np.minimum(channels, 1)],
+            math.sqrt(1.0 - p.inter_beetle_fraction) * np.asarray(p.response_gain_log_sd)[np.minimum(channels, 1)],
             math.sqrt(1.0 - p.inter_beetle_fraction) * p.elytra_log_sd,
         )
         z = np.array([self._streams[k][0].standard_normal() for k in rows])
@@ -746,12 +766,23 @@ class ResponseModel:
         waking = frozen & ~self._deep[rows] & (u[:, 1] < p.freeze_wake_probability)
         for k in rows[waking]:
             self._frozen[k] = False
-        deaf = (frozen & ~waking) | self._escaping[rows]
+        deaf = (frozen & ~waking) | (self._escaping[rows] & ~self._escape_answers(rows))
         stopped = ~deaf & (u[:, 0] >= miss) & (u[:, 0] < miss + stop)
         for k in rows[stopped]:
             self._paused[k] = True
             self._next_switch_s[k] = self.time_s[k] + self._pause_bout(k)
         return ~deaf & (u[:, 0] >= miss + stop)
+
+    def _escape_answers(self, rows: np.ndarray) -> np.ndarray:
+        """Which of ``rows`` would answer a stimulus if escaping (``escape_answer_probability``);
+        drawn from a stream of its own, only for the escaping rows and only when the chance is
+        neither 0 nor 1, so that at 0 (every profile before it) nothing else changes."""
+        q = self.params.escape_answer_probability
+        answers = np.full(len(rows), q >= 1.0)
+        if 0.0 < q < 1.0:
+            for j in np.flatnonzero(self._escaping[rows]):
+                answers[j] = self._streams[rows[j]][8].random() < q
+        return answers
 
     def _feign(self, rows: np.ndarray, eligible: np.ndarray, fatigue: np.ndarray) -> np.ndarray:
         """Which of the ``eligible`` stimuli on ``rows`` (the answered elytra ones) set off death

@@ -237,3 +237,46 @@ def test_an_escaping_beetle_runs_on_and_answers_nothing(params):
     assert np.array_equal(fast._escaping, escaping)  # the same bouts: the speed draws nothing
     assert np.allclose(fast_speed[escaping, -1], free[escaping] * 45.0 / p.free_speed_mm_s)
     assert np.array_equal(fast_speed[~escaping], speed[~escaping])
+
+
+@pytest.mark.parametrize("chance", [1.0, 0.5])
+def test_an_escaping_beetle_answers_at_the_escape_answer_probability(params, chance):
+    """An escape that may answer (``escape_answer_probability``) turns as a walking beetle would;
+    the chance draws from its own stream, so the bouts and the answers of beetles that are not
+    escaping stay what they were."""
+    p = replace(params, rest_activity=0.1, run_tau_s=1.0, escape_rate_per_s=0.2, escape_median_s=60.0)
+    deaf, answering = _model(p, rows=60), _model(replace(p, escape_answer_probability=chance), rows=60)
+    rows = np.arange(60)
+    for model in (deaf, answering):
+        model.advance(rows, np.full(60, 5000))
+    escaping = deaf._escaping.copy()
+    assert np.array_equal(answering._escaping, escaping) and escaping.sum() > 30
+    stimuli = [AntennaStimulus("left", 30.0)] * 60
+    quiet, yaw = deaf.deliver(rows, stimuli)[0], answering.deliver(rows, stimuli)[0]
+    assert np.array_equal(yaw[~escaping], quiet[~escaping]) and np.all(quiet[escaping] == 0.0)
+    answered = yaw[escaping] < 0.0
+    if chance == 1.0:
+        assert answered.all()
+    else:
+        assert 0.25 < answered.mean() < 0.75
+    walking = _model(replace(p, escape_rate_per_s=0.0), rows=60)  # what an answer is: the walk's turn
+    walking.advance(rows, np.full(60, 5000))
+    turn = walking.deliver(rows, stimuli)[0]
+    assert np.allclose(yaw[escaping][answered], turn[escaping][answered])
+
+
+def test_the_gain_sd_scale_scales_the_spread_of_the_responses(params):
+    """``gain_sd_scale`` multiplies the fitted log-SDs: the beetles' gains spread by that much in
+    the log, their mean unchanged (mean-1 lognormals); at 1 every draw is the fit's."""
+    base = [draw_traits(params, k).antenna_gain for k in range(4000)]
+    half = [draw_traits(replace(params, gain_sd_scale=0.5), k).antenna_gain for k in range(4000)]
+    same = [draw_traits(replace(params, gain_sd_scale=1.0), k).antenna_gain for k in range(50)]
+    assert same == base[:50]
+    for side in (0, 1):
+        wide, narrow = np.log([g[side] for g in base]), np.log([g[side] for g in half])
+        assert np.std(narrow) == pytest.approx(0.5 * np.std(wide), rel=1e-9)
+        assert np.mean(np.exp(narrow)) == pytest.approx(1.0, abs=0.03)
+    with pytest.raises(ValueError, match="gain_sd_scale"):
+        replace(params, gain_sd_scale=-0.1)
+    with pytest.raises(ValueError, match="escape_answer_probability"):
+        replace(params, escape_answer_probability=1.5)
