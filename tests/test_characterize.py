@@ -239,7 +239,9 @@ def _alive(pid: int) -> bool:
 
 
 def _ray_workers(proc) -> dict[int, str]:
-    """Wait until two Ray workers of ``proc`` run a task; return every process below it."""
+    """Wait until two Ray workers of ``proc`` run a unit of work (``ray::_unit``: the executor's
+    task; Ray's agents, ``ray::DashboardAgent`` and ``ray::RuntimeEnvAgent``, start earlier, while
+    ``ray.init`` runs, before the command is at work); return every process below it."""
     import time
 
     from tests.conftest import _descendants
@@ -248,7 +250,7 @@ def _ray_workers(proc) -> dict[int, str]:
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.2)
         below = dict(_descendants(proc.pid))
-        workers = [pid for pid, cmd in below.items() if cmd.startswith("ray::") and "IDLE" not in cmd]
+        workers = [pid for pid, cmd in below.items() if cmd.startswith("ray::_unit")]
     assert len(workers) >= 2, "the Ray workers did not start"
     return dict(_descendants(proc.pid))
 
