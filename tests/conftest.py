@@ -15,6 +15,16 @@ def walker() -> Walker:
     return Walker()
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_logs_in_the_suites_tmp(tmp_path_factory):
+    """SB3's ``learn`` without a tensorboard folder configures its logger in a new
+    ``$TMPDIR/SB3-<date>`` folder (``configure``'s default) and leaves it there: six tests did so on
+    every run. ``SB3_LOGDIR`` sends them to pytest's own temporary folder."""
+    os.environ["SB3_LOGDIR"] = str(tmp_path_factory.mktemp("sb3"))
+    yield
+    os.environ.pop("SB3_LOGDIR", None)
+
+
 def _descendants(pid: int) -> list[tuple[int, str]]:
     """Live processes below ``pid``: (pid, command line)."""
     found = []

@@ -1,6 +1,7 @@
 """BeetleSim/SinePath-v0: Gymnasium conventions, determinism, task rules, rewards, rendering."""
 
 import hashlib
+import os
 import pathlib
 import subprocess
 import sys
@@ -46,6 +47,7 @@ def test_ppo_runs_2000_steps(action_type):
     xy = model.rollout_buffer.observations.reshape(-1, len(OBSERVATION))[:, :2]
     assert np.ptp(xy, axis=0).min() > 0.01 and np.all(np.abs(xy) <= 10)
     assert len(model.ep_info_buffer) >= 1
+    assert pathlib.Path(model.logger.get_dir()).is_relative_to(os.environ["SB3_LOGDIR"])  # not a new folder in /tmp
 
 
 @pytest.mark.parametrize(
