@@ -92,6 +92,8 @@ class SweepConfig:
         low, high = ANTENNA_FREQUENCY_RANGE_HZ
         if not low <= self.fixed_hz <= high:  # also refuses NaN
             raise ValueError(f"--fixed-hz must be in [{low:g}, {high:g}], got {self.fixed_hz}")
+        if not 1.0 <= self.lookahead_mm <= 1000.0:  # also refuses NaN
+            raise ValueError(f"--lookahead-mm must be in [1, 1000] mm, got {self.lookahead_mm}")
         if self.decision_clock not in DECISION_CLOCKS:
             clocks = ", ".join(DECISION_CLOCKS)
             raise ValueError(f"--decision-clock must be one of {clocks}, got {self.decision_clock!r}")

@@ -7,6 +7,7 @@ import math
 from dataclasses import fields, replace
 from pathlib import Path
 
+from beetle_sim.envs.task import LOOKAHEAD_MM
 from beetle_sim.experiments import analysis, figures, responses
 from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, load_paper_table_s2
 from beetle_sim.experiments.comparison import MEASURES
@@ -172,6 +173,12 @@ def report_md(
             "0.71-0.83 stimuli per decision imply; `docs/env.md`)."
             if config["decision_clock"] == "after_train"
             else "A decision every t_update from onset to onset (every decision stimulates)."
+        )
+        + (
+            f" **Look-ahead: {config['lookahead_mm']:g} mm** (`--lookahead-mm`; default {LOOKAHEAD_MM:g} mm, an "
+            "assumption)."
+            if config.get("lookahead_mm", LOOKAHEAD_MM) != LOOKAHEAD_MM
+            else ""
         ),
         "",
         "## Exclusions (2.5)",
@@ -268,7 +275,14 @@ def report_md(
     return "\n".join(lines)
 
 
-def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclusions: dict, ends: dict) -> str:
+def discussion(
+    rows: list[dict],
+    checks: list[dict],
+    records: list[dict],
+    exclusions: dict,
+    ends: dict,
+    lookahead_mm: float = LOOKAHEAD_MM,
+) -> str:
     """Where the simulation disagrees with the paper, and the likely reason, from the numbers."""
     paper = {(r["kp"], r["t_update_s"]): r for r in load_paper_table_s2()}
     notes = []
@@ -348,9 +362,11 @@ def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclus
     ]
     if te and sum(a for a, _ in te) > 1.3 * sum(b for _, b in te):
         notes.append(
-            "- **Tracking errors are larger** than the paper's: the controller's look-ahead radius (60 mm) and the "
-            "carrot's arrival distance are assumptions (the paper gives neither), and the heading wander and "
-            "start pose are assumptions too."
+            "- **Tracking errors are larger** than the paper's. The controller's look-ahead radius "
+            f"({lookahead_mm:g} mm here, `--lookahead-mm`) and the carrot's arrival distance are "
+            "assumptions (the paper gives neither), and so are the heading wander and the start pose; but on the "
+            "reduced backend a beetle without failures, wander or bouts keeps 10-12 mm at t_update 1.0 for "
+            "look-aheads of 25-100 mm (docs/measured.md, stop 30), so the beetle is not the whole gap."
         )
     for c in checks:
         if not c["holds"]:
@@ -459,7 +475,8 @@ def write_sweep_outputs(
     analysis.write_table_s2(rows, out / "table_s2.csv")
     (out / "comparison.md").write_text(comparison_md(rows))
     figs = figures.all_figures(records, rows, stats, out) if draw_figures else None
-    sweep_info = {**sweep_info, "discussion": discussion(rows, checks, records, exclusions, outcomes)}
+    notes = discussion(rows, checks, records, exclusions, outcomes, config.lookahead_mm)
+    sweep_info = {**sweep_info, "discussion": notes}
     (out / "report.md").write_text(
         report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes, measured)
     )

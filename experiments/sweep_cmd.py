@@ -9,6 +9,7 @@ import argparse
 from dataclasses import replace
 
 from beetle_sim import jsonio, profiles
+from beetle_sim.envs.task import LOOKAHEAD_MM
 from beetle_sim.experiments import report
 from beetle_sim.experiments.options import (
     add_backend,
@@ -16,6 +17,7 @@ from beetle_sim.experiments.options import (
     add_profile,
     add_seed,
     add_workers,
+    bounded_float,
     bounded_int,
     executor,
     output_folder,
@@ -32,6 +34,12 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_design(p)
     p.add_argument("--controller", default="pcontroller", help="pcontroller, fixed, none or random")
     p.add_argument("--fixed-hz", type=float, default=25.0, help="frequency of the fixed-stimulus baseline")
+    p.add_argument(
+        "--lookahead-mm",
+        type=bounded_float(1.0, 1000.0),
+        default=LOOKAHEAD_MM,
+        help="radius of the carrot-chasing circle (the paper gives none; an assumption, default %(default)g mm)",
+    )
     add_workers(p)
     add_seed(p, help="the trials' randomness (design order, noise, starts)")
     add_seed(p, "--population-seed", help="which beetles: their individual traits (default population 0)")
@@ -115,6 +123,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         seed=args.seed,
         population_seed=args.population_seed,
         fixed_hz=args.fixed_hz,
+        lookahead_mm=args.lookahead_mm,
         backend=args.backend,
         profile=args.profile,
         decision_clock=args.decision_clock,

@@ -400,6 +400,22 @@ def test_the_sweep_prints_table_s2_beside_the_papers(tmp_path, capsys):
     assert len(rows) == 9  # every Kp x t_update pair, simulated beside the paper's
 
 
+def test_the_look_ahead_reaches_the_controller_and_the_report(tmp_path):
+    """``--lookahead-mm`` (an open point of the paper): the P-controller chases a carrot on that
+    circle, so the trials change; the configuration and the report say which radius ran."""
+    from beetle_sim.experiments.protocol import SweepConfig
+
+    default, near = tmp_path / "default", tmp_path / "near"
+    main([*TINY, "--out", str(default)])
+    main([*TINY, "--lookahead-mm", "25", "--out", str(near)])
+    assert json.loads((near / "sweep.json").read_text())["config"]["lookahead_mm"] == 25.0
+    assert "**Look-ahead: 25 mm**" in (near / "report.md").read_text()
+    assert "**Look-ahead:" not in (default / "report.md").read_text()
+    assert (near / "table_s2.csv").read_text() != (default / "table_s2.csv").read_text()
+    with pytest.raises(ValueError, match=r"--lookahead-mm must be in \[1, 1000\] mm, got 0.5"):
+        SweepConfig(lookahead_mm=0.5)
+
+
 def test_a_sweep_runs_at_posterior_draws_and_pools_them(tmp_path, capsys):
     """``--posterior-draws 2``: the sweep again at the posterior file's first two draws (the
     ``--set`` values on top), each a resumable sweep of its own, their records pooled as one
