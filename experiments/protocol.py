@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from beetle_sim.controllers.pcontroller import STEER_THRESHOLD_DEG
 from beetle_sim.envs.task import (
     DECISION_CLOCKS,
     DEFAULT_DECISION_CLOCK,
@@ -56,6 +57,8 @@ class SweepConfig:
     population_seed: int = 0
     fixed_hz: float = 25.0
     lookahead_mm: float = LOOKAHEAD_MM
+    steer_threshold_deg: float = STEER_THRESHOLD_DEG
+    """|θ| above which the P-controller steers (the paper's 25°, 3.2); a sensitivity knob."""
     decision_clock: str = DEFAULT_DECISION_CLOCK
     """When the next decision comes (``beetle_sim.envs.task.DECISION_CLOCKS``)."""
     response_overrides: dict = field(default_factory=dict)
@@ -94,6 +97,8 @@ class SweepConfig:
             raise ValueError(f"--fixed-hz must be in [{low:g}, {high:g}], got {self.fixed_hz}")
         if not 1.0 <= self.lookahead_mm <= 1000.0:  # also refuses NaN
             raise ValueError(f"--lookahead-mm must be in [1, 1000] mm, got {self.lookahead_mm}")
+        if not 0.0 <= self.steer_threshold_deg <= 180.0:
+            raise ValueError(f"--steer-threshold-deg must be in [0, 180] degrees, got {self.steer_threshold_deg}")
         if self.decision_clock not in DECISION_CLOCKS:
             clocks = ", ".join(DECISION_CLOCKS)
             raise ValueError(f"--decision-clock must be one of {clocks}, got {self.decision_clock!r}")
@@ -339,8 +344,9 @@ class TrialBatch:
 
     def _controller_kwargs(self) -> dict:
         name = self.config.controller
+        carrot = {"lookahead_mm": self.config.lookahead_mm, "threshold_deg": self.config.steer_threshold_deg}
         if name == "pcontroller":
-            return {"lookahead_mm": self.config.lookahead_mm}
+            return carrot
         if name == "fixed":
-            return {"lookahead_mm": self.config.lookahead_mm, "frequency_hz": self.config.fixed_hz}
+            return {**carrot, "frequency_hz": self.config.fixed_hz}
         return {}

@@ -7,6 +7,7 @@ import math
 from dataclasses import fields, replace
 from pathlib import Path
 
+from beetle_sim.controllers.pcontroller import STEER_THRESHOLD_DEG
 from beetle_sim.envs.task import LOOKAHEAD_MM
 from beetle_sim.experiments import analysis, figures, responses
 from beetle_sim.experiments.analysis import TABLE_S2_COLUMNS, load_paper_table_s2
@@ -178,6 +179,12 @@ def report_md(
             f" **Look-ahead: {config['lookahead_mm']:g} mm** (`--lookahead-mm`; default {LOOKAHEAD_MM:g} mm, an "
             "assumption)."
             if config.get("lookahead_mm", LOOKAHEAD_MM) != LOOKAHEAD_MM
+            else ""
+        )
+        + (
+            f" **Steering threshold: {config['steer_threshold_deg']:g}°** (`--steer-threshold-deg`; the paper's "
+            f"{STEER_THRESHOLD_DEG:g}°, 3.2)."
+            if config.get("steer_threshold_deg", STEER_THRESHOLD_DEG) != STEER_THRESHOLD_DEG
             else ""
         ),
         "",
@@ -366,7 +373,8 @@ def discussion(
             f"({lookahead_mm:g} mm here, `--lookahead-mm`) and the carrot's arrival distance are "
             "assumptions (the paper gives neither), and so are the heading wander and the start pose; but on the "
             "reduced backend a beetle without failures, wander or bouts keeps 10-12 mm at t_update 1.0 for "
-            "look-aheads of 25-100 mm (docs/measured.md, stop 30), so the beetle is not the whole gap."
+            "look-aheads of 25-100 mm, and 5-6 mm when it steers above 10° instead of the paper's 25° "
+            "(docs/measured.md, stop 30): the deadband, not the beetle's failures, sets the floor."
         )
     for c in checks:
         if not c["holds"]:

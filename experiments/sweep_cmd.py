@@ -9,6 +9,7 @@ import argparse
 from dataclasses import replace
 
 from beetle_sim import jsonio, profiles
+from beetle_sim.controllers.pcontroller import STEER_THRESHOLD_DEG
 from beetle_sim.envs.task import LOOKAHEAD_MM
 from beetle_sim.experiments import report
 from beetle_sim.experiments.options import (
@@ -39,6 +40,12 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         type=bounded_float(1.0, 1000.0),
         default=LOOKAHEAD_MM,
         help="radius of the carrot-chasing circle (the paper gives none; an assumption, default %(default)g mm)",
+    )
+    p.add_argument(
+        "--steer-threshold-deg",
+        type=bounded_float(0.0, 180.0),
+        default=STEER_THRESHOLD_DEG,
+        help="|theta| above which the controller steers, else the elytra (the paper's %(default)g; sensitivity)",
     )
     add_workers(p)
     add_seed(p, help="the trials' randomness (design order, noise, starts)")
@@ -124,6 +131,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> dict:
         population_seed=args.population_seed,
         fixed_hz=args.fixed_hz,
         lookahead_mm=args.lookahead_mm,
+        steer_threshold_deg=args.steer_threshold_deg,
         backend=args.backend,
         profile=args.profile,
         decision_clock=args.decision_clock,

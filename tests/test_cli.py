@@ -89,6 +89,7 @@ def test_build_assets_writes_the_exports(tmp_path, capsys):
         (["sweep", "--population-seed", "-1", "--out", "OUT"], "argument --population-seed: must be an integer"),
         (["sweep", "--controller", "fixed", "--fixed-hz", "99", "--out", "OUT"], "--fixed-hz must be in [10, 40]"),
         (["sweep", "--lookahead-mm", "nan", "--out", "OUT"], "argument --lookahead-mm: must be a number in [1, 1000]"),
+        (["sweep", "--steer-threshold-deg", "200", "--out", "OUT"], "argument --steer-threshold-deg: must be a n"),
         (["run", "--t-update", "0", "--out", "OUT"], "argument --t-update: must be a number in [0.5, 60], got 0"),
         (["render", "--beetle-id", "-1", "--out", "OUT/t.mp4"], "argument --beetle-id: must be an integer in [0,"),
         (["render", "--max-time", "-1", "--out", "OUT/t.mp4"], "argument --max-time: must be a number in [1, 3600]"),

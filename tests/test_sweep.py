@@ -416,6 +416,27 @@ def test_the_look_ahead_reaches_the_controller_and_the_report(tmp_path):
         SweepConfig(lookahead_mm=0.5)
 
 
+def test_the_steering_threshold_reaches_the_controller_and_the_report(tmp_path):
+    """``--steer-threshold-deg`` (the paper's 25°, a sensitivity knob): below it the controller
+    sends the elytra, so a smaller one steers more often; the report says which one ran."""
+    from beetle_sim.experiments.protocol import SweepConfig
+
+    default, tight = tmp_path / "default", tmp_path / "tight"
+    main([*TINY, "--out", str(default)])
+    main([*TINY, "--steer-threshold-deg", "10", "--out", str(tight)])
+    assert json.loads((tight / "sweep.json").read_text())["config"]["steer_threshold_deg"] == 10.0
+    assert "**Steering threshold: 10°**" in (tight / "report.md").read_text()
+    assert "**Steering threshold:" not in (default / "report.md").read_text()
+
+    def antenna_share(folder):  # antenna stimuli over all stimuli (control effort counts both)
+        records = read_records(record_file(folder, 0))
+        return sum(len(r["frequencies_hz"]) for r in records) / sum(r["control_effort"] for r in records)
+
+    assert antenna_share(tight) > antenna_share(default)
+    with pytest.raises(ValueError, match=r"--steer-threshold-deg must be in \[0, 180\] degrees, got -1"):
+        SweepConfig(steer_threshold_deg=-1.0)
+
+
 def test_a_sweep_runs_at_posterior_draws_and_pools_them(tmp_path, capsys):
     """``--posterior-draws 2``: the sweep again at the posterior file's first two draws (the
     ``--set`` values on top), each a resumable sweep of its own, their records pooled as one
