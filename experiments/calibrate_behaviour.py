@@ -232,7 +232,7 @@ def bank_params(bank: list[dict]) -> tuple[str, ...]:
     return tuple(bank[0]["theta"])
 
 
-def _matrices(bank: list[dict], names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+def bank_matrices(bank: list[dict], names: list[str]) -> tuple[np.ndarray, np.ndarray]:
     theta = np.array([[r["theta"][n] for n in bank_params(bank)] for r in bank], dtype=float)
     x = np.array([[r["stats"].get(n, math.nan) for n in names] for r in bank], dtype=float)
     # A cell with no successful trial has no navigation time: the bank's mean stands in for it.
@@ -264,19 +264,16 @@ class _NoTracking:
         pass
 
 
-def fit_posterior(
-    bank: list[dict], targets: list[dict], seed: int, samples: int = 2000, max_epochs: int | None = None
-) -> tuple[np.ndarray, float]:
-    """NPE on the bank for ``targets``: posterior samples at the paper's values (samples, params)
-    and the fraction of the network's draws that fell outside the prior (its leakage). Training
-    stops when the validation loss has not improved for 20 epochs (sbi's rule), or after
-    ``max_epochs``."""
+def train_posterior(bank: list[dict], targets: list[dict], seed: int, max_epochs: int | None = None):
+    """NPE trained on the bank for ``targets``: the posterior, the paper's values as its
+    condition, and the prior's box (low, high). Training stops when the validation loss has not
+    improved for 20 epochs (sbi's rule), or after ``max_epochs``."""
     import torch
     from sbi.inference import NPE
     from sbi.utils import BoxUniform
 
     names = [t["name"] for t in targets]
-    theta, x = _matrices(bank, names)
+    theta, x = bank_matrices(bank, names)
     _, low, high = load_priors(bank_params(bank))
     torch.manual_seed(seed)
     prior = BoxUniform(torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32))
@@ -285,8 +282,16 @@ def fit_posterior(
     estimator = inference.train(
         training_batch_size=min(100, len(bank)), show_train_summary=False, max_num_epochs=max_epochs or 2**31 - 1
     )
-    posterior = inference.build_posterior(estimator)
     observed = torch.tensor([[t["value"] for t in targets]], dtype=torch.float32)
+    return inference.build_posterior(estimator), observed, low, high
+
+
+def fit_posterior(
+    bank: list[dict], targets: list[dict], seed: int, samples: int = 2000, max_epochs: int | None = None
+) -> tuple[np.ndarray, float]:
+    """Posterior samples at the paper's values (samples, params) from ``train_posterior``, and
+    the fraction of the network's draws that fell outside the prior (its leakage)."""
+    posterior, observed, low, high = train_posterior(bank, targets, seed, max_epochs)
     # Drawn from the network directly, then the draws outside the prior's box dropped: rejection
     # inside sbi can stall when the paper's values lie where the simulator rarely goes. The share
     # dropped (the leakage) is reported: a large one says the model misses the data.

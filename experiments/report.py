@@ -175,18 +175,7 @@ def report_md(
             if config["decision_clock"] == "after_train"
             else "A decision every t_update from onset to onset (every decision stimulates)."
         )
-        + (
-            f" **Look-ahead: {config['lookahead_mm']:g} mm** (`--lookahead-mm`; default {LOOKAHEAD_MM:g} mm, an "
-            "assumption)."
-            if config.get("lookahead_mm", LOOKAHEAD_MM) != LOOKAHEAD_MM
-            else ""
-        )
-        + (
-            f" **Steering threshold: {config['steer_threshold_deg']:g}°** (`--steer-threshold-deg`; the paper's "
-            f"{STEER_THRESHOLD_DEG:g}°, 3.2)."
-            if config.get("steer_threshold_deg", STEER_THRESHOLD_DEG) != STEER_THRESHOLD_DEG
-            else ""
-        ),
+        + _controller_changes(config),
         "",
         "## Exclusions (2.5)",
         "",
@@ -282,14 +271,23 @@ def report_md(
     return "\n".join(lines)
 
 
-def discussion(
-    rows: list[dict],
-    checks: list[dict],
-    records: list[dict],
-    exclusions: dict,
-    ends: dict,
-    lookahead_mm: float = LOOKAHEAD_MM,
-) -> str:
+# The controller's settings a sweep can change: (config key, label, unit, default, what the default is).
+CONTROLLER_SETTINGS = (
+    ("lookahead_mm", "Look-ahead", " mm", LOOKAHEAD_MM, "an assumption"),
+    ("steer_threshold_deg", "Steering threshold", "°", STEER_THRESHOLD_DEG, "the paper's, 3.2"),
+)
+
+
+def _controller_changes(config: dict) -> str:
+    """One sentence per controller setting the sweep changed from its default (none: empty)."""
+    return "".join(
+        f" **{label}: {config[key]:g}{unit}** (`--{key.replace('_', '-')}`; default {default:g}{unit}, {what})."
+        for key, label, unit, default, what in CONTROLLER_SETTINGS
+        if config.get(key, default) != default
+    )
+
+
+def discussion(rows: list[dict], checks: list[dict], records: list[dict], exclusions: dict, ends: dict) -> str:
     """Where the simulation disagrees with the paper, and the likely reason, from the numbers."""
     paper = {(r["kp"], r["t_update_s"]): r for r in load_paper_table_s2()}
     notes = []
@@ -370,8 +368,8 @@ def discussion(
     if te and sum(a for a, _ in te) > 1.3 * sum(b for _, b in te):
         notes.append(
             "- **Tracking errors are larger** than the paper's. The controller's look-ahead radius "
-            f"({lookahead_mm:g} mm here, `--lookahead-mm`) and the carrot's arrival distance are "
-            "assumptions (the paper gives neither), and so are the heading wander and the start pose; but on the "
+            "(`--lookahead-mm`) and the carrot's arrival distance are assumptions (the paper gives neither), and so "
+            "are the heading wander and the start pose; but on the "
             "reduced backend a beetle without failures, wander or bouts keeps 10-12 mm at t_update 1.0 for "
             "look-aheads of 25-100 mm, and 5-6 mm when it steers above 10° instead of the paper's 25° "
             "(docs/measured.md, stop 30): the deadband, not the beetle's failures, sets the floor."
@@ -483,8 +481,7 @@ def write_sweep_outputs(
     analysis.write_table_s2(rows, out / "table_s2.csv")
     (out / "comparison.md").write_text(comparison_md(rows))
     figs = figures.all_figures(records, rows, stats, out) if draw_figures else None
-    notes = discussion(rows, checks, records, exclusions, outcomes, config.lookahead_mm)
-    sweep_info = {**sweep_info, "discussion": notes}
+    sweep_info = {**sweep_info, "discussion": discussion(rows, checks, records, exclusions, outcomes)}
     (out / "report.md").write_text(
         report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes, measured)
     )

@@ -400,39 +400,50 @@ def test_the_sweep_prints_table_s2_beside_the_papers(tmp_path, capsys):
     assert len(rows) == 9  # every Kp x t_update pair, simulated beside the paper's
 
 
-def test_the_look_ahead_reaches_the_controller_and_the_report(tmp_path):
+@pytest.fixture(scope="module")
+def tiny_default(tmp_path_factory):
+    """The tiny sweep at the controller's defaults, for the tests that change one setting."""
+    out = tmp_path_factory.mktemp("tiny") / "default"
+    main([*TINY, "--out", str(out)])
+    return out
+
+
+def _tiny_with(tmp_path, *flags) -> tuple[dict, str]:
+    """The tiny sweep with ``flags``: its configuration and its report."""
+    out = tmp_path / "changed"
+    main([*TINY, *flags, "--out", str(out)])
+    return json.loads((out / "sweep.json").read_text())["config"], (out / "report.md").read_text()
+
+
+def test_the_look_ahead_reaches_the_controller_and_the_report(tmp_path, tiny_default):
     """``--lookahead-mm`` (an open point of the paper): the P-controller chases a carrot on that
     circle, so the trials change; the configuration and the report say which radius ran."""
     from beetle_sim.experiments.protocol import SweepConfig
 
-    default, near = tmp_path / "default", tmp_path / "near"
-    main([*TINY, "--out", str(default)])
-    main([*TINY, "--lookahead-mm", "25", "--out", str(near)])
-    assert json.loads((near / "sweep.json").read_text())["config"]["lookahead_mm"] == 25.0
-    assert "**Look-ahead: 25 mm**" in (near / "report.md").read_text()
-    assert "**Look-ahead:" not in (default / "report.md").read_text()
-    assert (near / "table_s2.csv").read_text() != (default / "table_s2.csv").read_text()
+    config, report_text = _tiny_with(tmp_path, "--lookahead-mm", "25")
+    assert config["lookahead_mm"] == 25.0
+    assert "**Look-ahead: 25 mm**" in report_text
+    assert "**Look-ahead:" not in (tiny_default / "report.md").read_text()
+    assert (tmp_path / "changed" / "table_s2.csv").read_text() != (tiny_default / "table_s2.csv").read_text()
     with pytest.raises(ValueError, match=r"--lookahead-mm must be in \[1, 1000\] mm, got 0.5"):
         SweepConfig(lookahead_mm=0.5)
 
 
-def test_the_steering_threshold_reaches_the_controller_and_the_report(tmp_path):
+def test_the_steering_threshold_reaches_the_controller_and_the_report(tmp_path, tiny_default):
     """``--steer-threshold-deg`` (the paper's 25°, a sensitivity knob): below it the controller
     sends the elytra, so a smaller one steers more often; the report says which one ran."""
     from beetle_sim.experiments.protocol import SweepConfig
 
-    default, tight = tmp_path / "default", tmp_path / "tight"
-    main([*TINY, "--out", str(default)])
-    main([*TINY, "--steer-threshold-deg", "10", "--out", str(tight)])
-    assert json.loads((tight / "sweep.json").read_text())["config"]["steer_threshold_deg"] == 10.0
-    assert "**Steering threshold: 10°**" in (tight / "report.md").read_text()
-    assert "**Steering threshold:" not in (default / "report.md").read_text()
+    config, report_text = _tiny_with(tmp_path, "--steer-threshold-deg", "10")
+    assert config["steer_threshold_deg"] == 10.0
+    assert "**Steering threshold: 10°**" in report_text
+    assert "**Steering threshold:" not in (tiny_default / "report.md").read_text()
 
     def antenna_share(folder):  # antenna stimuli over all stimuli (control effort counts both)
         records = read_records(record_file(folder, 0))
         return sum(len(r["frequencies_hz"]) for r in records) / sum(r["control_effort"] for r in records)
 
-    assert antenna_share(tight) > antenna_share(default)
+    assert antenna_share(tmp_path / "changed") > antenna_share(tiny_default)
     with pytest.raises(ValueError, match=r"--steer-threshold-deg must be in \[0, 180\] degrees, got -1"):
         SweepConfig(steer_threshold_deg=-1.0)
 

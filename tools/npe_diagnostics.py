@@ -2,8 +2,8 @@
 
     .venv/bin/python tools/npe_diagnostics.py out/cal11 [--draws 400]
 
-Retrains the final NPE the way ``beetle-sim calibrate-behaviour`` does (``fit_posterior``'s
-network, training and seed, on the bank's first ``--draws`` draws), then prints:
+Retrains the final NPE as ``beetle-sim calibrate-behaviour`` does (its ``train_posterior``, on
+the bank's first ``--draws`` draws), then prints:
 - the network's log density at the point estimate (each parameter's median of the draws inside
   the prior) beside the draws' own, and at their mean;
 - per parameter, the share of the network's draws below and above its prior bracket, and the
@@ -23,8 +23,6 @@ import numpy as np
 
 def main() -> None:
     import torch
-    from sbi.inference import NPE
-    from sbi.utils import BoxUniform
 
     from beetle_sim.experiments import calibrate_behaviour as cb
 
@@ -37,16 +35,8 @@ def main() -> None:
     bank = [r for r in cb.read_bank(args.bank / "bank.jsonl") if r["index"] < args.draws]
     targets = cb.load_targets()
     params = cb.bank_params(bank)
-    theta, x = cb._matrices(bank, [t["name"] for t in targets])
-    _, low, high = cb.load_priors(params)
-    torch.manual_seed(args.seed)
-    prior = BoxUniform(torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32))
-    inference = NPE(prior=prior, show_progress_bars=False, tracker=cb._NoTracking())
-    inference.append_simulations(torch.tensor(theta, dtype=torch.float32), torch.tensor(x, dtype=torch.float32))
-    posterior = inference.build_posterior(
-        inference.train(training_batch_size=min(100, len(bank)), show_train_summary=False)
-    )
-    observed = torch.tensor([[t["value"] for t in targets]], dtype=torch.float32)
+    posterior, observed, low, high = cb.train_posterior(bank, targets, args.seed)
+    # The same draws as fit_posterior's (4 x its 2000), kept the same way.
     drawn = posterior.sample((8000,), x=observed, show_progress_bars=False, reject_outside_prior=False)
     drawn = drawn.detach().numpy().astype(float)
     outside = (drawn < low) | (drawn > high)
@@ -73,6 +63,7 @@ def main() -> None:
     for j, name in enumerate(params):
         below, above = (drawn[:, j] < low[j]).mean(), (drawn[:, j] > high[j]).mean()
         print(f"  {name:28s} [{low[j]:.4g}, {high[j]:.4g}]  {below:6.1%} {above:6.1%} {only[:, j].mean():6.1%}")
+    _, x = cb.bank_matrices(bank, [t["name"] for t in targets])
     print("\ntargets outside the bank's 2-98 % range (paper value, bank 2-98 %, the paper's quantile in the bank)")
     for k, target in enumerate(targets):
         column = x[:, k]
