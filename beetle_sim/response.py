@@ -32,6 +32,13 @@ from beetle_sim.validation import check_range
 CHANNELS = ("left", "right", "elytra")
 ESCAPE_LOG_SD = 1.0
 """Log-SD of the escape bouts' lengths (assumption; ``ResponseParams.escape_median_s``)."""
+ANSWERS = ("answered", "woke", "missed", "stopped", "frozen", "escaping", "feigned")
+"""What a beetle did with a stimulus (``ResponseModel.last_answer``, an index into this): answered
+it; answered it on waking from a freeze (``woke``); gave no response (``missed``); stopped instead
+of turning (antenna only); was deaf to it, lying ``frozen`` in a freeze it did not wake from or
+running on in an ``escaping`` bout; or, for an elytra stimulus, ``feigned`` death. Labels of the
+draws ``deliver`` makes anyway: recording them changes no result."""
+ANSWERED, WOKE, MISSED, STOPPED, FROZEN, ESCAPING, FEIGNED = range(len(ANSWERS))
 MAX_REST_S = 86_400.0
 """The longest rest between trials accepted (a day): longer ones are input errors, not sessions."""
 FITTED_FIELDS = (
@@ -631,6 +638,8 @@ class ResponseModel:
         self._ev_yaw = np.zeros((k, self._slots))
         self._ev_speed = np.zeros((k, self._slots))
         self._ev_n = np.zeros(k, dtype=int)
+        self.last_answer = np.full(k, -1)
+        """Each row's answer to its last stimulus, an index into ``ANSWERS`` (-1: none yet)."""
 
     def set_traits(self, k: int, traits: BeetleTraits) -> None:
         """Row ``k`` is the beetle ``traits`` describes."""
@@ -725,7 +734,9 @@ class ResponseModel:
         z = np.array([self._streams[k][0].standard_normal() for k in rows])
         variation = lognormal_from_normal(z, intra_sd)
         answered = self._answered(rows, antenna, fatigue)
-        answered &= ~self._feign(rows, ~antenna & answered, fatigue)
+        feigned = self._feign(rows, ~antenna & answered, fatigue)
+        answered &= ~feigned
+        self.last_answer[rows[feigned]] = FEIGNED
         side = np.minimum(channels, 1)
         frequency = np.array([s.frequency_hz if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
         sign = np.array([s.turn_sign if isinstance(s, AntennaStimulus) else 0.0 for s in stimuli])
@@ -757,7 +768,8 @@ class ResponseModel:
     def _answered(self, rows: np.ndarray, antenna: np.ndarray, fatigue: np.ndarray) -> np.ndarray:
         """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not; never
         from a deep freeze), an escaping one answers none; a response may miss, or an antenna
-        stimulus stop the beetle instead (then it pauses). ``fatigue``: the rows' ``fatigue``."""
+        stimulus stop the beetle instead (then it pauses). ``fatigue``: the rows' ``fatigue``.
+        Each row's outcome is labelled in ``last_answer``."""
         p = self.params
         u = np.array([self._streams[k][5].random(2) for k in rows]).reshape(len(rows), 2)
         miss = np.minimum(np.where(antenna, p.antenna_miss_probability, p.elytra_miss_probability) * fatigue, 1.0)
@@ -771,6 +783,11 @@ class ResponseModel:
         for k in rows[stopped]:
             self._paused[k] = True
             self._next_switch_s[k] = self.time_s[k] + self._pause_bout(k)
+        self.last_answer[rows] = np.select(
+            [frozen & ~waking, deaf, stopped, u[:, 0] < miss, waking],
+            [FROZEN, ESCAPING, STOPPED, MISSED, WOKE],
+            ANSWERED,
+        )
         return ~deaf & (u[:, 0] >= miss + stop)
 
     def _escape_answers(self, rows: np.ndarray) -> np.ndarray:

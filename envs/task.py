@@ -26,7 +26,7 @@ from beetle_sim.beetle import Beetles, check_backend
 from beetle_sim.body import Arena
 from beetle_sim.envs.mocap import MocapParams, MotionCapture
 from beetle_sim.envs.path import Path
-from beetle_sim.response import MAX_REST_S, ResponseParams
+from beetle_sim.response import ANSWERS, MAX_REST_S, ResponseParams
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ, AntennaStimulus, ElytraStimulus
 from beetle_sim.validation import check_count, check_range
 
@@ -96,6 +96,8 @@ REWARD_TERMS = ("progress", "path_distance", "success", "left_floor", "stimulati
 NONE, ELYTRA, LEFT, RIGHT = 0, 1, 2, 3
 """Stimulus kinds of a step; LEFT/RIGHT - 2 is the antenna's side index."""
 KIND_NAMES = ("none", "elytra", "left", "right")
+NO_STIMULUS = {"kind": "none", "side": "", "frequency_hz": 0.0, "response_deg_s": 0.0, "answer": ""}
+"""A step's stimulus record when it delivered none (``answer``: ``response.ANSWERS``)."""
 RESET_OPTIONS = ("beetle_id", "new_session", "rest_s", "session", "t_update", "reverse")
 
 
@@ -438,21 +440,20 @@ class SinePathTask:
         freq = np.array([d[1] for d in decoded])
         stimulated = kind != NONE
         train_s = np.zeros(len(rows))
-        records = [
-            {"time_s": float(self.time_s[k]), "kind": "none", "side": "", "frequency_hz": 0.0, "response_deg_s": 0.0}
-            for k in rows
-        ]
+        records = [{"time_s": float(self.time_s[k]), **NO_STIMULUS} for k in rows]
         if stimulated.any():
             hit = np.flatnonzero(stimulated)
             stimuli = [stimulus_of(int(kind[j]), float(freq[j])) for j in hit]
             yaw, _ = self.beetles.stimulate(rows[hit], stimuli)
-            for j, stimulus, amp in zip(hit, stimuli, yaw, strict=True):
+            answers = self.beetles.cns.last_answer[rows[hit]]
+            for j, stimulus, amp, answer in zip(hit, stimuli, yaw, answers, strict=True):
                 antenna = isinstance(stimulus, AntennaStimulus)
                 records[j].update(
                     kind=stimulus.kind,
                     side=stimulus.side.value if antenna else "",
                     frequency_hz=stimulus.frequency_hz,
                     response_deg_s=float(amp),
+                    answer=ANSWERS[answer],
                 )
                 self.stimuli[rows[j]].append(records[j])
                 train_s[j] = stimulus.duration_s
@@ -569,7 +570,7 @@ class SinePathTask:
 
     def _info(self, k: int, true_pose, drive, stimulus, terms, unstable, lost=None) -> dict:
         if stimulus is None:
-            stimulus = {"time_s": 0.0, "kind": "none", "side": "", "frequency_hz": 0.0, "response_deg_s": 0.0}
+            stimulus = {"time_s": 0.0, **NO_STIMULUS}
         return {
             "time_s": float(self.time_s[k]),
             "beetle_id": int(self.beetles.cns.beetle_id[k]),

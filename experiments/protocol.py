@@ -208,6 +208,7 @@ def trial_metrics(info: dict, path) -> dict:
         "turn_run_positions": [p for s, p in zip(stimuli, positions, strict=True) if s["kind"] == "antenna"][
             : len(angles)
         ],
+        "turn_answers": [s["answer"] for s in stimuli if s["kind"] == "antenna"][: len(angles)],
         "elytra_stimuli": sum(s["kind"] == "elytra" for s in stimuli),
         "elytra_gains_mm_s": np.round(gains, 3).tolist(),
         "longest_unilateral_run": run,

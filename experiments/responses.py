@@ -16,7 +16,10 @@ the calibration) measures the simulated beetle the same way:
 - ``turning_by_run_position``: where Table S1's grading goes in the navigations: the turning
   angle per bin for a run's first stimulus, its second, and its later ones (the controller calls
   for the same antenna again when the beetle has not turned), and in the analysed trials that
-  reached the destination against those that failed.
+  reached the destination against those that failed;
+- ``turning_by_answer``: what the beetle did with each of those stimuli (``response.ANSWERS``:
+  answered, woke, missed, stopped, frozen, escaping), per bin, and the turning angle over all of
+  them (the paper's measure) beside the answered ones alone.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from scipy import stats
 from beetle_sim.characterization import FREQUENCY_BINS_HZ, frequency_bin, table_s1_rows, trimmed_stats
 from beetle_sim.experiments.protocol import T_UPDATES
 from beetle_sim.reference import load_table_s1
+from beetle_sim.response import ANSWERS
 from beetle_sim.stimuli import turn_sign
 
 OUTLIER_SD = 2.7
@@ -201,6 +205,40 @@ def turning_by_run_position(
     return rows
 
 
+ANSWERING = ("answered", "woke")
+"""The answers that give a turn: Table S1's stimuli had the beetle respond, at some strength."""
+
+
+def turning_by_answer(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict]:
+    """Per frequency bin, over the analysed navigations of ``kp``: how many measured antenna
+    stimuli each answer (``response.ANSWERS``) took, and the turning angle in the stimulated
+    direction (both antennae, ±2.7 SD trimmed) over all of them, as the paper pooled them, and
+    over the answering ones alone. Records from before answers were recorded give no rows."""
+    chosen = [r for r in records if r["kp"] == kp and not r["excluded"] and "turn_answers" in r]
+    sides, freqs, angles, answers = _antenna_samples(chosen, "turn_answers")
+    if not angles:
+        return []
+    bins = np.array([frequency_bin(f) for f in freqs], dtype=int)
+    turns = np.array([turn_sign(side) * a for side, a in zip(sides, angles, strict=True)])
+    answers = np.array(answers)
+    rows = []
+    for k, (low, high) in enumerate(FREQUENCY_BINS_HZ):
+        here = bins == k
+        answering = here & np.isin(answers, ANSWERING)
+        (mean, sd, n), (a_mean, a_sd, a_n) = (trimmed_stats(turns[m], OUTLIER_SD) for m in (here, answering))
+        rows.append(
+            {
+                "freq_low_hz": low,
+                "freq_high_hz": high,
+                "n": int(here.sum()),
+                "answers": {name: int(np.sum(here & (answers == name))) for name in ANSWERS if name != "feigned"},
+                "all": {"mean_deg": mean, "sd_deg": sd, "n": n},
+                "answering": {"mean_deg": a_mean, "sd_deg": a_sd, "n": a_n},
+            }
+        )
+    return rows
+
+
 def summary(records: list[dict]) -> dict:
     """Everything above, JSON-ready, for a sweep's ``summary.json`` and report."""
     rows = navigation_table_s1(records)
@@ -211,6 +249,7 @@ def summary(records: list[dict]) -> dict:
         "session_attenuation": session_attenuation(records),
         "stimuli_per_decision": {str(k): v for k, v in stimuli_per_decision(records).items()},
         "turning_by_run_position": turning_by_run_position(records),
+        "turning_by_answer": turning_by_answer(records),
         "timeouts": sum(r["outcome"] == "timeout" for r in records),
         "failures": sum(not r["success"] for r in records),
     }
@@ -274,4 +313,41 @@ def summary_md(s: dict) -> str:
                 "-" if not g["n"] else f"{g['mean_deg']:.1f}° ({g['n']}, {g['small_pct']:.0f} %)" for g in row["groups"]
             ]
             lines.append(f"| {row['freq_low_hz']}-{row['freq_high_hz']} | " + " | ".join(cells) + " |")
+    lines += _answers_md(s.get("turning_by_answer") or [])
     return "\n".join(lines)
+
+
+def _answers_md(rows: list[dict]) -> list[str]:
+    """The report's table of what the beetle did with the stimuli Table S1 is measured on."""
+    if not rows:
+        return []
+    paper = {(r["side"], r["freq_low_hz"]): r for r in load_table_s1()}
+    names = list(rows[0]["answers"])
+    lines = [
+        "",
+        "What the beetle did with those stimuli (`response.ANSWERS`; analysed Kp 0.5 navigations, both",
+        "antennae): the share of each answer per bin, and the turning angle in the stimulated direction",
+        f"(±{OUTLIER_SD} SD trimmed) over all of them, as the paper pooled them, beside the answering ones",
+        "(answered or woke) alone. A stimulus the beetle does not answer still enters Table S1 with the",
+        "heading change it happened to make.",
+        "",
+        "| bin (Hz) | n | "
+        + " | ".join(names)
+        + " | turn, all (°) | turn, answering only (°) | paper, left / right (°) |",
+        "|---|---|" + "---|" * len(names) + "---|---|---|",
+    ]
+    for r in rows:
+        shares = [f"{100.0 * r['answers'][a] / r['n']:.0f} %" if r["n"] else "-" for a in names]
+        turns = [
+            f"{t['mean_deg']:.1f} ± {t['sd_deg']:.1f} ({t['n']})" if t["n"] else "-" for t in (r["all"], r["answering"])
+        ]
+        left, right = (paper[(side, r["freq_low_hz"])] for side in ("left", "right"))
+        both = f"{abs(left['mean_deg']):.1f} ± {left['sd_deg']:.1f} / {right['mean_deg']:.1f} ± {right['sd_deg']:.1f}"
+        lines.append(
+            f"| {r['freq_low_hz']}-{r['freq_high_hz']} | {r['n']} | "
+            + " | ".join(shares)
+            + " | "
+            + " | ".join(turns)
+            + f" | {both} |"
+        )
+    return lines

@@ -10,7 +10,20 @@ from beetle_sim import AntennaStimulus, ElytraStimulus
 from beetle_sim.envs.mocap import MocapParams
 from beetle_sim.model_files import assets_dir
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES, load_profile, model_params, split_overrides
-from beetle_sim.response import ResponseModel, ResponseParams, SessionState, draw_traits, load_response_params
+from beetle_sim.response import (
+    ANSWERED,
+    ESCAPING,
+    FEIGNED,
+    FROZEN,
+    MISSED,
+    STOPPED,
+    WOKE,
+    ResponseModel,
+    ResponseParams,
+    SessionState,
+    draw_traits,
+    load_response_params,
+)
 
 DT = 0.002
 
@@ -48,6 +61,11 @@ def test_misses_and_stops_happen_at_their_rates(params):
     missed = stopped = 0
     for _ in range(5):
         yaw, _ = model.deliver(rows, [AntennaStimulus("left", 25.0)] * 400)
+        # each stimulus labelled with what the beetle did (the labels the records carry)
+        stopping = model._paused.copy()
+        assert np.array_equal(model.last_answer == ANSWERED, yaw != 0.0)
+        assert np.array_equal(model.last_answer == MISSED, (yaw == 0.0) & ~stopping)
+        assert np.array_equal(model.last_answer == STOPPED, (yaw == 0.0) & stopping)
         model.advance(rows, np.full(400, 10))
         paused = model._paused.copy()
         missed += int(np.sum((yaw == 0.0) & ~paused))
@@ -70,11 +88,13 @@ def test_a_frozen_beetle_stands_still_and_stimuli_only_sometimes_wake_it(params)
     assert np.all(speed[frozen_now, -1] == 0.0)
     answered_yaw, _ = model.deliver(rows, [AntennaStimulus("right", 30.0)] * 50)
     assert np.all(answered_yaw[frozen_now] == 0.0) and np.all(answered_yaw[~frozen_now] > 0.0)
+    assert np.array_equal(model.last_answer, np.where(frozen_now, FROZEN, ANSWERED))
     woken = _model(replace(p, freeze_wake_probability=1.0), rows=50)
     woken.advance(rows, np.full(50, 10_000))
     was = woken._frozen.copy()
     yaw, _ = woken.deliver(rows, [AntennaStimulus("right", 30.0)] * 50)
     assert np.all(yaw[was] > 0.0) and not woken._frozen.any()
+    assert was.any() and np.array_equal(woken.last_answer, np.where(was, WOKE, ANSWERED))
 
 
 def test_a_deep_freeze_outlasts_every_stimulus_and_ends_on_its_own(params):
@@ -106,6 +126,7 @@ def test_an_elytra_stimulus_can_set_off_death_feigning_that_no_stimulus_ends(par
     n = 400  # a 4-SD binomial band around 30 %, and no thrust from a feigning beetle
     assert abs(feigning.mean() - 0.3) < 4 * np.sqrt(0.3 * 0.7 / n)
     assert np.all(thrust[feigning] == 0.0) and np.all(thrust[~feigning] > 0.0)
+    assert np.array_equal(model.last_answer, np.where(feigning, FEIGNED, ANSWERED))
     _, speed = model.advance(rows, np.full(400, 500))
     assert np.all(speed[feigning] == 0.0) and np.all(speed[~feigning, -1] > 0.0)
     model.params = replace(model.params, elytra_feign_probability=0.0)  # no new bouts from here on
@@ -254,6 +275,7 @@ def test_an_escaping_beetle_answers_at_the_escape_answer_probability(params, cha
     stimuli = [AntennaStimulus("left", 30.0)] * 60
     quiet, yaw = deaf.deliver(rows, stimuli)[0], answering.deliver(rows, stimuli)[0]
     assert np.array_equal(yaw[~escaping], quiet[~escaping]) and np.all(quiet[escaping] == 0.0)
+    assert np.array_equal(deaf.last_answer, np.where(escaping, ESCAPING, ANSWERED))
     answered = yaw[escaping] < 0.0
     if chance == 1.0:
         assert answered.all()

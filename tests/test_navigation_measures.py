@@ -151,3 +151,52 @@ def test_turns_by_run_position_take_other_kps_and_excluded_trials_when_asked():
     assert top(kp=None)["first of a run"] == (2, 20.0) and top(kp=None)["third or later"][0] == 0
     assert top(analysed_only=False)["third or later"] == (1, 2.0)
     assert top(kp=None, analysed_only=False)["first of a run"] == (2, 20.0)
+
+
+def test_turns_are_split_by_what_the_beetle_did_with_the_stimulus():
+    won = _record(
+        sides=["left", "left", "left", "right"],
+        freqs=[36, 36, 36, 12],
+        angles=[-30.0, -26.0, 1.0, 10.0],
+        turn_answers=["answered", "woke", "escaping", "missed"],
+    )
+    other_kp = _record(kp=0.25, sides=["left"], freqs=[36], angles=[-10.0], turn_answers=["answered"])
+    old = _record(sides=["left"], freqs=[36], angles=[-90.0])  # recorded before answers: skipped
+    rows = responses.turning_by_answer([won, other_kp, old])
+    top, low = rows[3], rows[0]
+    assert top["n"] == 3 and top["answers"] == {
+        "answered": 1,
+        "woke": 1,
+        "missed": 0,
+        "stopped": 0,
+        "frozen": 0,
+        "escaping": 1,
+    }
+    assert top["all"]["mean_deg"] == pytest.approx((30.0 + 26.0 - 1.0) / 3) and top["all"]["n"] == 3
+    assert top["answering"]["mean_deg"] == pytest.approx(28.0) and top["answering"]["n"] == 2
+    assert low["answers"]["missed"] == 1 and low["answering"]["n"] == 0
+    assert responses.turning_by_answer([old]) == []
+    section = responses.summary_md(responses.summary([won]))
+    assert "| 33-40 | 3 | 33 % | 33 % | 0 % | 0 % | 0 % | 33 % | 18.3 ± " in section
+
+
+def test_the_records_say_what_each_beetle_did_with_each_stimulus():
+    """A simulated sweep's records label every measured antenna stimulus with the response
+    model's answer; a stimulus answered (or woken to) is one that got a turn, and the share of
+    each answer follows the profile's rates (deaf beetles: none of them answer)."""
+    from beetle_sim.experiments.calibrate_behaviour import simulate
+    from beetle_sim.experiments.protocol import SweepConfig
+    from beetle_sim.response import ANSWERS
+
+    def answers(**overrides):
+        config = SweepConfig(beetles=1, trials=6, backend="reduced", response_overrides=overrides)
+        records = simulate(config)
+        assert all(len(r["turn_answers"]) == len(r["turning_angles_deg"]) for r in records)
+        return [a for r in records for a in r["turn_answers"]]
+
+    default = answers()
+    assert set(default) <= set(ANSWERS) and default.count("answered") > len(default) / 2
+    awake = {"freeze_rate_per_s": 0.0, "escape_rate_per_s": 0.0}  # no beetle deaf to a stimulus
+    assert set(answers(**awake, antenna_miss_probability=1.0, antenna_stop_probability=0.0)) == {"missed"}
+    assert set(answers(**awake, antenna_miss_probability=0.0, antenna_stop_probability=1.0)) == {"stopped"}
+    assert set(answers(**awake, antenna_miss_probability=0.0, antenna_stop_probability=0.0)) == {"answered"}
