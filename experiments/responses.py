@@ -19,7 +19,8 @@ the calibration) measures the simulated beetle the same way:
   reached the destination against those that failed;
 - ``turning_by_answer``: what the beetle did with each of those stimuli (``response.ANSWERS``:
   answered, woke, missed, stopped, frozen, escaping), per bin, and the turning angle over all of
-  them (the paper's measure) beside the answered ones alone.
+  them (the paper's measure) beside the answered ones alone; ``unilateral_answers``: the same
+  answers deep in the one-sided runs that excluded trials.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import numpy as np
 from scipy import stats
 
 from beetle_sim.characterization import FREQUENCY_BINS_HZ, frequency_bin, table_s1_rows, trimmed_stats
+from beetle_sim.envs.task import UNILATERAL_LIMIT
 from beetle_sim.experiments.protocol import T_UPDATES
 from beetle_sim.reference import load_table_s1
 from beetle_sim.response import ANSWERS
@@ -239,6 +241,29 @@ def turning_by_answer(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict
     return rows
 
 
+LONG_RUN_FROM = 5
+"""``unilateral_answers`` reads a one-sided run from its fifth stimulus on: by then the
+controller has called for the same antenna four times without the beetle turning enough."""
+
+
+def unilateral_answers(records: list[dict]) -> dict:
+    """What the beetles did with the stimuli deep in the runs that excluded their trials (2.5: 15
+    or more in a row on one antenna): over every Kp, the stimuli from ``LONG_RUN_FROM`` on in
+    a run, the share of each answer and their mean turn in the stimulated direction."""
+    chosen = [r for r in records if r["exclusion"] == "unilateral" and "turn_answers" in r]
+    sides, _, angles, answers, positions = _antenna_samples(chosen, "turn_answers", "turn_run_positions")
+    deep = np.array(positions, dtype=int) >= LONG_RUN_FROM
+    answers = np.array(answers)[deep]
+    turns = np.array([turn_sign(side) * a for side, a in zip(sides, angles, strict=True)])[deep]
+    n = len(answers)
+    return {
+        "trials": len(chosen),
+        "stimuli": n,
+        "answers_pct": {name: 100.0 * float(np.mean(answers == name)) if n else math.nan for name in ANSWERS},
+        "mean_turn_deg": float(turns.mean()) if n else math.nan,
+    }
+
+
 def summary(records: list[dict]) -> dict:
     """Everything above, JSON-ready, for a sweep's ``summary.json`` and report."""
     rows = navigation_table_s1(records)
@@ -250,6 +275,7 @@ def summary(records: list[dict]) -> dict:
         "stimuli_per_decision": {str(k): v for k, v in stimuli_per_decision(records).items()},
         "turning_by_run_position": turning_by_run_position(records),
         "turning_by_answer": turning_by_answer(records),
+        "unilateral_answers": unilateral_answers(records),
         "timeouts": sum(r["outcome"] == "timeout" for r in records),
         "failures": sum(not r["success"] for r in records),
     }
@@ -314,6 +340,15 @@ def summary_md(s: dict) -> str:
             ]
             lines.append(f"| {row['freq_low_hz']}-{row['freq_high_hz']} | " + " | ".join(cells) + " |")
     lines += _answers_md(s.get("turning_by_answer") or [])
+    u = s.get("unilateral_answers") or {}
+    if u.get("stimuli"):
+        shares = ", ".join(f"{name} {pct:.0f} %" for name, pct in u["answers_pct"].items() if pct >= 0.5)
+        lines += [
+            "",
+            f"In the {u['trials']} trials excluded for a run of {UNILATERAL_LIMIT} or more stimuli on one antenna,",
+            f"the {u['stimuli']} stimuli from the {LONG_RUN_FROM}th of a run on: {shares};",
+            f"mean turn in the stimulated direction {u['mean_turn_deg']:.1f}°.",
+        ]
     return "\n".join(lines)
 
 

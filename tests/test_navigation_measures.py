@@ -18,6 +18,7 @@ def _record(trial=0, kp=0.5, success=True, excluded=False, sides=(), freqs=(), a
         "t_update": 1.0,
         "success": success,
         "excluded": excluded,
+        "exclusion": "",
         "outcome": "reached" if success else "timeout",
         "navigation_time_s": 10.0,
         "control_effort": 10,
@@ -200,3 +201,23 @@ def test_the_records_say_what_each_beetle_did_with_each_stimulus():
     assert set(answers(**awake, antenna_miss_probability=1.0, antenna_stop_probability=0.0)) == {"missed"}
     assert set(answers(**awake, antenna_miss_probability=0.0, antenna_stop_probability=1.0)) == {"stopped"}
     assert set(answers(**awake, antenna_miss_probability=0.0, antenna_stop_probability=0.0)) == {"answered"}
+
+
+def test_the_runs_that_excluded_trials_say_what_the_beetle_did_deep_in_them():
+    run = list(range(1, 17))  # one run of 16 on the left antenna: its 5th to 16th stimuli count
+    answers = ["answered"] * 4 + ["frozen"] * 9 + ["answered"] * 3
+    excluded = _record(
+        excluded=True,
+        exclusion="unilateral",
+        sides=["left"] * 16,
+        freqs=[40] * 16,
+        angles=[-20.0] * 4 + [0.0] * 9 + [-4.0] * 3,
+        turn_run_positions=run,
+        turn_answers=answers,
+    )
+    analysed = _record(sides=["left"] * 6, freqs=[40] * 6, angles=[-20.0] * 6)
+    u = responses.unilateral_answers([excluded, analysed])
+    assert u["trials"] == 1 and u["stimuli"] == 12
+    assert u["answers_pct"]["frozen"] == pytest.approx(75.0) and u["answers_pct"]["answered"] == pytest.approx(25.0)
+    assert u["mean_turn_deg"] == pytest.approx(1.0)
+    assert responses.unilateral_answers([analysed])["stimuli"] == 0
