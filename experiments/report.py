@@ -152,6 +152,7 @@ def report_md(
         f"{sweep_info['trials_run']} of them in {sweep_info['wall_s']:.0f} s wall on {sweep_info['workers']} workers "
         f"({sweep_info['simulated_per_wall_s']:.0f} simulated s per wall s), the beetles batched.",
         *([f"**{sweep_info['pooled']}**"] if sweep_info.get("pooled") else []),
+        *([f"**{sweep_info['rewritten']}**"] if sweep_info.get("rewritten") else []),
         "",
         *(
             [

@@ -507,3 +507,48 @@ def test_posterior_draws_are_refused_by_name_where_there_are_none_or_too_many(tm
     err = _refusal(capsys, [*TINY, "--posterior-draws", "2", "--out", str(out)])
     assert f"posterior draw 1 of {broken}" in err and "freeze_wake_probability" in err and "[0.0, 1.0]" in err
     assert not out.exists()
+
+
+def test_report_writes_a_finished_sweeps_outputs_again_from_its_records(tmp_path, tiny_default):
+    """``beetle-sim report`` simulates nothing: from the records alone it writes the same table
+    and report (saying it did, and which simulator ran the records); a folder whose records are
+    from another simulator is reported with that said."""
+    import shutil
+
+    out = tmp_path / "sweep"
+    shutil.copytree(tiny_default, out)
+    table = (out / "table_s2.csv").read_text()
+    body = [line for line in (out / "report.md").read_text().splitlines() if "simulated s per wall s" not in line]
+    for name in ("table_s2.csv", "report.md", "summary.json"):
+        (out / name).unlink()
+    assert main(["report", str(out)]) == 0
+    assert (out / "table_s2.csv").read_text() == table
+    text = (out / "report.md").read_text()
+    assert "Written again from the records by `beetle-sim report`; they were simulated by this simulator." in text
+    again = [line for line in text.splitlines() if "simulated s per wall s" not in line and "Written again" not in line]
+    assert again == body
+    assert json.loads((out / "summary.json").read_text())["table_s2"]
+    # records of another simulator (as after an upgrade): reported, and said so
+    meta = json.loads((out / "sweep.json").read_text())
+    meta["digest"] = "0123456789abcdef"
+    (out / "sweep.json").write_text(json.dumps(meta))
+    path = record_file(out, 0)
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    path.write_text("".join(json.dumps({**r, "config_digest": "0123456789abcdef"}) + "\n" for r in lines))
+    assert main(["report", str(out)]) == 0
+    assert "simulated by another simulator (digest 0123456789abcdef" in (out / "report.md").read_text()
+    assert (out / "table_s2.csv").read_text() == table
+
+
+def test_report_refuses_a_folder_that_is_not_a_finished_sweep(tmp_path, tiny_default, capsys):
+    import shutil
+
+    assert "no sweep.json (not a sweep folder)" in _refusal(capsys, ["report", str(tmp_path)])
+    out = tmp_path / "sweep"
+    shutil.copytree(tiny_default, out)
+    path = record_file(out, 0)
+    first, second = path.read_text().splitlines()
+    path.write_text(first + "\n")
+    assert "holds 1 of its 2 trials: finish it with `beetle-sim sweep`" in _refusal(capsys, ["report", str(out)])
+    path.write_text(first + "\n" + json.dumps({**json.loads(second), "config_digest": "other"}) + "\n")
+    assert "written by another configuration" in _refusal(capsys, ["report", str(out)])
