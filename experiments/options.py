@@ -127,6 +127,23 @@ def add_profile(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_controller_settings(parser: argparse.ArgumentParser) -> None:
+    """--lookahead-mm and --steer-threshold-deg: the P-controller's settings the paper leaves open
+    or states once (defaults and ranges ``SweepConfig``'s)."""
+    parser.add_argument(
+        "--lookahead-mm",
+        type=bounded_float(1.0, 1000.0),
+        default=SweepConfig.lookahead_mm,
+        help="radius of the carrot-chasing circle (the paper gives none; an assumption, default %(default)g mm)",
+    )
+    parser.add_argument(
+        "--steer-threshold-deg",
+        type=bounded_float(0.0, 180.0),
+        default=SweepConfig.steer_threshold_deg,
+        help="|theta| above which the controller steers, else the elytra (the paper's %(default)g; sensitivity)",
+    )
+
+
 def add_design(parser: argparse.ArgumentParser) -> None:
     """--beetles and --trials of the replication design, defaults from ``SweepConfig``."""
     parser.add_argument("--beetles", type=int, default=SweepConfig.beetles, help="virtual beetles")

@@ -8,7 +8,15 @@ from pathlib import Path
 import numpy as np
 
 from beetle_sim.envs.task import MAX_TIME_RANGE_S, T_UPDATE_RANGE_S
-from beetle_sim.experiments.options import MAX_BEETLE_ID, add_profile, add_seed, bounded_float, bounded_int, output_file
+from beetle_sim.experiments.options import (
+    MAX_BEETLE_ID,
+    add_controller_settings,
+    add_profile,
+    add_seed,
+    bounded_float,
+    bounded_int,
+    output_file,
+)
 
 CONTROLLERS = ("pcontroller", "none", "random")
 
@@ -23,15 +31,17 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--t-update", type=bounded_float(*T_UPDATE_RANGE_S), default=1.0, help="seconds between decisions")
     p.add_argument("--max-time", type=bounded_float(*MAX_TIME_RANGE_S), default=300.0, help="trial time limit, s")
     p.add_argument("--fps", type=bounded_int(1, 120), default=20)
+    add_controller_settings(p)
     p.set_defaults(run=run)
 
 
-def make_policy(name: str, env, seed: int):
-    """A policy ``obs -> action`` for the named controller."""
+def make_policy(name: str, env, seed: int, **settings):
+    """A policy ``obs -> action`` for the named controller (``settings``: the P-controller's
+    ``lookahead_mm`` and ``threshold_deg``, its defaults if not given)."""
     if name == "pcontroller":
         from beetle_sim.controllers import PController
 
-        controller = PController(env.path, kp=0.5)
+        controller = PController(env.path, kp=0.5, **settings)
         controller.reset()
         return controller.act
     if name == "none":
@@ -60,7 +70,8 @@ def run(args: argparse.Namespace) -> dict:
         action_type=action_type,
         profile=args.profile,
     )
-    policy = make_policy(args.controller, env, args.seed)
+    settings = {"lookahead_mm": args.lookahead_mm, "threshold_deg": args.steer_threshold_deg}
+    policy = make_policy(args.controller, env, args.seed, **settings)
     result = record_mp4(env, policy, args.out, fps=args.fps, seed=args.seed, options={"beetle_id": args.beetle_id})
     env.close()
     print(

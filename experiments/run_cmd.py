@@ -12,6 +12,7 @@ from beetle_sim.experiments import figures
 from beetle_sim.experiments.options import (
     MAX_BEETLE_ID,
     add_backend,
+    add_controller_settings,
     add_profile,
     add_seed,
     bounded_float,
@@ -31,6 +32,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_seed(r)
     r.add_argument("--reverse", action="store_true", help="run from the destination to the origin")
     r.add_argument("--policy", default="", help="a trusted stable-baselines3 .zip, for --controller policy")
+    add_controller_settings(r)
     add_backend(r)
     add_profile(r)
     r.add_argument("--out", type=output_folder, default=Path("out/run"))
@@ -47,6 +49,8 @@ def run_trial_cmd(args: argparse.Namespace) -> dict:
         trials=1,
         controller=args.controller,
         seed=args.seed,
+        lookahead_mm=args.lookahead_mm,
+        steer_threshold_deg=args.steer_threshold_deg,
         backend=args.backend,
         policy=args.policy,
         profile=args.profile,

@@ -9,16 +9,14 @@ import argparse
 from dataclasses import replace
 
 from beetle_sim import jsonio, profiles
-from beetle_sim.controllers.pcontroller import STEER_THRESHOLD_DEG
-from beetle_sim.envs.task import LOOKAHEAD_MM
 from beetle_sim.experiments import report
 from beetle_sim.experiments.options import (
     add_backend,
+    add_controller_settings,
     add_design,
     add_profile,
     add_seed,
     add_workers,
-    bounded_float,
     bounded_int,
     executor,
     output_folder,
@@ -35,18 +33,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_design(p)
     p.add_argument("--controller", default="pcontroller", help="pcontroller, fixed, none or random")
     p.add_argument("--fixed-hz", type=float, default=25.0, help="frequency of the fixed-stimulus baseline")
-    p.add_argument(
-        "--lookahead-mm",
-        type=bounded_float(1.0, 1000.0),
-        default=LOOKAHEAD_MM,
-        help="radius of the carrot-chasing circle (the paper gives none; an assumption, default %(default)g mm)",
-    )
-    p.add_argument(
-        "--steer-threshold-deg",
-        type=bounded_float(0.0, 180.0),
-        default=STEER_THRESHOLD_DEG,
-        help="|theta| above which the controller steers, else the elytra (the paper's %(default)g; sensitivity)",
-    )
+    add_controller_settings(p)
     add_workers(p)
     add_seed(p, help="the trials' randomness (design order, noise, starts)")
     add_seed(p, "--population-seed", help="which beetles: their individual traits (default population 0)")

@@ -91,6 +91,8 @@ def test_build_assets_writes_the_exports(tmp_path, capsys):
         (["sweep", "--lookahead-mm", "nan", "--out", "OUT"], "argument --lookahead-mm: must be a number in [1, 1000]"),
         (["sweep", "--steer-threshold-deg", "200", "--out", "OUT"], "argument --steer-threshold-deg: must be a n"),
         (["run", "--t-update", "0", "--out", "OUT"], "argument --t-update: must be a number in [0.5, 60], got 0"),
+        (["run", "--lookahead-mm", "0", "--out", "OUT"], "argument --lookahead-mm: must be a number in [1, 1000]"),
+        (["render", "--steer-threshold-deg", "-5", "--out", "OUT/t.mp4"], "argument --steer-threshold-deg: must"),
         (["render", "--beetle-id", "-1", "--out", "OUT/t.mp4"], "argument --beetle-id: must be an integer in [0,"),
         (["render", "--max-time", "-1", "--out", "OUT/t.mp4"], "argument --max-time: must be a number in [1, 3600]"),
         (["validate-reduced", "--characterize-beetles", "0", "--out", "OUT"], "argument --characterize-beetles"),

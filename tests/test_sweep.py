@@ -236,6 +236,24 @@ def test_run_command_reports_one_trial(tmp_path, capsys):
     assert (tmp_path / "trajectory.png").stat().st_size > 10_000
 
 
+def test_run_takes_the_controllers_settings(tmp_path):
+    """``run`` takes the sweep's P-controller settings: a lower steering threshold steers at
+    smaller errors, so the same trial gets more antenna stimuli; the trial record is otherwise
+    the sweep's (the same trial at the defaults is unchanged by the flags' existence)."""
+
+    def trial(*flags):
+        out = tmp_path / "_".join(flags or ("default",))
+        main(["run", "--backend", "reduced", "--beetle-id", "2", "--seed", "1", *flags, "--out", str(out)])
+        return json.loads((out / "trial.json").read_text())
+
+    default = trial()
+    explicit = trial("--steer-threshold-deg", "25", "--lookahead-mm", "60")
+    assert _without_wall(explicit) == _without_wall(default)
+    tight = trial("--steer-threshold-deg", "5")
+    assert len(tight["frequencies_hz"]) > len(default["frequencies_hz"])
+    assert trial("--lookahead-mm", "20")["trajectory_xy"] != default["trajectory_xy"]
+
+
 def _without_wall(record: dict) -> dict:
     return {k: v for k, v in record.items() if k != "wall_s"}
 
