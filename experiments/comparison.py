@@ -5,15 +5,14 @@ success counts, Welch's t-test on the rest)."""
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
-from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
-from beetle_sim.experiments.sweep import load_all
+from beetle_sim.experiments.protocol import T_UPDATES
+from beetle_sim.experiments.sweep import load_finished
 
 MEASURES = (
     ("tracking_error_mm", "tracking error (mm)"),
@@ -55,15 +54,8 @@ def summarize(records: list[dict], uses_kp: bool, kp: float | None = None) -> di
 
 def load_run(folder: Path) -> tuple[str, dict, list[dict]]:
     """A finished sweep or evaluation folder: its label, configuration and records."""
-    meta_path = folder / "sweep.json"
-    if not meta_path.is_file():
-        raise ValueError(f"{folder} is not a sweep or evaluate output folder (no sweep.json)")
-    config = json.loads(meta_path.read_text())["config"]
-    config.setdefault("decision_clock", "fixed")  # folders from before the option ran on the fixed clock
-    records = load_all(SweepConfig(**config), folder)
-    expected = config["beetles"] * config["trials"]
-    if len(records) < expected:
-        raise ValueError(f"{folder} is unfinished ({len(records)} of {expected} trials): rerun its command first")
+    sweep, _, records = load_finished(folder)
+    config = sweep.to_dict()
     label = config["controller"]
     if label == "policy":
         label = f"policy {config['policy']}"

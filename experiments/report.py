@@ -144,13 +144,18 @@ def report_md(
 ) -> str:
     from beetle_sim import __version__
 
+    invocation = (
+        f"; the last invocation ran {sweep_info['trials_run']} of them in {sweep_info['wall_s']:.0f} s wall on "
+        f"{sweep_info['workers']} workers ({sweep_info['simulated_per_wall_s']:.0f} simulated s per wall s), the "
+        "beetles batched"
+        if all(k in sweep_info for k in ("trials_run", "wall_s", "workers", "simulated_per_wall_s"))
+        else ""
+    )
     lines = [
         "# Replication sweep: simulated navigation beside the paper",
         "",
         f"beetle-sim {__version__}; configuration: `{config}`.",
-        f"{sweep_info['trials']} trials, {sweep_info['simulated_s']:.0f} simulated s; the last invocation ran "
-        f"{sweep_info['trials_run']} of them in {sweep_info['wall_s']:.0f} s wall on {sweep_info['workers']} workers "
-        f"({sweep_info['simulated_per_wall_s']:.0f} simulated s per wall s), the beetles batched.",
+        f"{sweep_info['trials']} trials, {sweep_info['simulated_s']:.0f} simulated s" + invocation + ".",
         *([f"**{sweep_info['pooled']}**"] if sweep_info.get("pooled") else []),
         *([f"**{sweep_info['rewritten']}**"] if sweep_info.get("rewritten") else []),
         "",

@@ -17,16 +17,15 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import fields
 from pathlib import Path
 
 from beetle_sim import jsonio
 from beetle_sim.experiments import report
-from beetle_sim.experiments.protocol import SweepConfig
-from beetle_sim.experiments.sweep import read_records, record_file
+from beetle_sim.experiments.sweep import load_finished
 
 INVOCATION = ("trials_run", "wall_s", "workers", "ray_address", "simulated_per_wall_s")
-"""What ``summary.json`` says of the sweep's last invocation, carried into the new one."""
+"""What ``summary.json`` says of the sweep's last invocation, carried into the new one (the
+report tells it only when all of it is there)."""
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
@@ -37,38 +36,8 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.set_defaults(run=run)
 
 
-def load_sweep(folder: Path) -> tuple[SweepConfig, str, list[dict]]:
-    """A finished sweep's configuration, its records' digest and its records, in beetle and
-    trial order; a clear error for a folder that is not a finished sweep."""
-    meta_path = folder / "sweep.json"
-    if not meta_path.is_file():
-        raise ValueError(f"{folder}: no sweep.json (not a sweep folder)")
-    try:
-        meta = json.loads(meta_path.read_text())
-        given, digest = meta["config"], meta["digest"]
-    except (json.JSONDecodeError, KeyError, TypeError) as err:
-        raise ValueError(f"{meta_path}: not a sweep's metadata ({err})") from None
-    known = {f.name for f in fields(SweepConfig)}
-    unknown = sorted(set(given) - known)
-    if unknown:
-        raise ValueError(
-            f"{meta_path}: configuration fields {unknown} are not this version's (it knows {sorted(known)})"
-        )
-    config = SweepConfig(**given)
-    records = []
-    for b in range(config.beetles):
-        records += read_records(record_file(folder, b), b, digest=digest)[: config.trials]
-    total = config.beetles * config.trials
-    if len(records) < total:
-        raise ValueError(
-            f"{folder} holds {len(records)} of its {total} trials: finish it with `beetle-sim sweep` and the "
-            "arguments in its sweep.json first"
-        )
-    return config, digest, records
-
-
 def run(args: argparse.Namespace) -> dict:
-    config, digest, records = load_sweep(args.dir)
+    config, digest, records = load_finished(args.dir)
     summary_path = args.dir / "summary.json"
     try:
         before = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
@@ -84,12 +53,7 @@ def run(args: argparse.Namespace) -> dict:
     info = {
         "trials": len(records),
         "simulated_s": sum(r["navigation_time_s"] for r in records),
-        "trials_run": 0,
-        "wall_s": 0.0,
-        "workers": 0,
-        "ray_address": None,
-        "simulated_per_wall_s": 0.0,
-        **{k: before[k] for k in INVOCATION if k in before},
+        **{k: before[k] for k in INVOCATION if k in before},  # none without a summary: no invocation to tell
         "rewritten": f"Written again from the records by `beetle-sim report`; they were simulated by {simulator}.",
     }
     result = report.write_sweep_outputs(records, config, args.dir, info)

@@ -34,7 +34,7 @@ from beetle_sim.characterization import FREQUENCY_BINS_HZ, frequency_bin, table_
 from beetle_sim.envs.task import UNILATERAL_LIMIT
 from beetle_sim.experiments.protocol import T_UPDATES
 from beetle_sim.reference import load_table_s1
-from beetle_sim.response import ANSWERS
+from beetle_sim.response import ANSWERED, ANSWERS, FEIGNED, WOKE
 from beetle_sim.stimuli import turn_sign
 
 OUTLIER_SD = 2.7
@@ -65,6 +65,16 @@ def _antenna_samples(records: list[dict], *extra: str) -> list[list]:
     return columns
 
 
+def _stimulated_turns(records: list[dict], *extra: str) -> list[np.ndarray]:
+    """Each measured antenna stimulus's frequency bin and turning angle in the stimulated
+    direction (positive: the turn the antenna should give), pooled over ``records``, then each
+    ``extra`` per-stimulus record field alike, as arrays."""
+    sides, freqs, angles, *fields = _antenna_samples(records, *extra)
+    bins = np.array([frequency_bin(f) for f in freqs], dtype=int)
+    turns = np.array([turn_sign(side) * a for side, a in zip(sides, angles, strict=True)], dtype=float)
+    return [bins, turns, *(np.array(f) for f in fields)]
+
+
 def navigation_table_s1(records: list[dict], kp: float = TABLE_S1_KP, analysed_only: bool = True) -> list[dict]:
     """Table S1's rows from the navigations of ``kp`` (analysed ones unless told otherwise)."""
     chosen = [r for r in records if r["kp"] == kp and (not analysed_only or not r["excluded"])]
@@ -90,9 +100,8 @@ def table_s1_match(rows: list[dict]) -> dict:
 def navigation_turn(records: list[dict], kp: float = TABLE_S1_KP) -> float:
     """Mean turning angle in the stimulated direction over the analysed navigations of ``kp``
     (Table S1's stimuli pooled over sides and bins)."""
-    sides, _, angles = _antenna_samples([r for r in records if r["kp"] == kp and not r["excluded"]])
-    turns = [turn_sign(side) * angle for side, angle in zip(sides, angles, strict=True)]
-    return float(np.mean(turns)) if turns else math.nan
+    _, turns = _stimulated_turns([r for r in records if r["kp"] == kp and not r["excluded"]])
+    return float(np.mean(turns)) if len(turns) else math.nan
 
 
 def elytra_gain(records: list[dict], kp: float | None = TABLE_S1_KP) -> dict:
@@ -187,15 +196,13 @@ def turning_by_run_position(
         if (kp is None or r["kp"] == kp) and (not analysed_only or not r["excluded"]) and "turn_run_positions" in r
     ]
 
-    def stimulated(group):  # (bin, turn in the stimulated direction, run position) per stimulus
-        sides, freqs, angles, positions = _antenna_samples(group, "turn_run_positions")
-        turns = [turn_sign(side) * a for side, a in zip(sides, angles, strict=True)]
-        return np.array([frequency_bin(f) for f in freqs], dtype=int), np.array(turns), np.array(positions, dtype=int)
-
-    bins, turns, positions = stimulated(chosen)
+    bins, turns, positions = _stimulated_turns(chosen, "turn_run_positions")
     if not len(turns):
         return []
-    ends = [(label, stimulated([r for r in chosen if r["success"] == won])) for label, won in OUTCOME_GROUPS]
+    ends = [
+        (label, _stimulated_turns([r for r in chosen if r["success"] == won], "turn_run_positions"))
+        for label, won in OUTCOME_GROUPS
+    ]
     rows = []
     for k, (low, high) in enumerate(FREQUENCY_BINS_HZ):
         groups = [
@@ -207,8 +214,10 @@ def turning_by_run_position(
     return rows
 
 
-ANSWERING = ("answered", "woke")
+ANSWERING = (ANSWERS[ANSWERED], ANSWERS[WOKE])
 """The answers that give a turn: Table S1's stimuli had the beetle respond, at some strength."""
+ANTENNA_ANSWERS = tuple(a for a in ANSWERS if a != ANSWERS[FEIGNED])
+"""The answers an antenna stimulus can get (feigning is set off by the elytra's)."""
 
 
 def turning_by_answer(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict]:
@@ -217,12 +226,9 @@ def turning_by_answer(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict
     direction (both antennae, ±2.7 SD trimmed) over all of them, as the paper pooled them, and
     over the answering ones alone. Records from before answers were recorded give no rows."""
     chosen = [r for r in records if r["kp"] == kp and not r["excluded"] and "turn_answers" in r]
-    sides, freqs, angles, answers = _antenna_samples(chosen, "turn_answers")
-    if not angles:
+    bins, turns, answers = _stimulated_turns(chosen, "turn_answers")
+    if not len(turns):
         return []
-    bins = np.array([frequency_bin(f) for f in freqs], dtype=int)
-    turns = np.array([turn_sign(side) * a for side, a in zip(sides, angles, strict=True)])
-    answers = np.array(answers)
     rows = []
     for k, (low, high) in enumerate(FREQUENCY_BINS_HZ):
         here = bins == k
@@ -233,7 +239,7 @@ def turning_by_answer(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict
                 "freq_low_hz": low,
                 "freq_high_hz": high,
                 "n": int(here.sum()),
-                "answers": {name: int(np.sum(here & (answers == name))) for name in ANSWERS if name != "feigned"},
+                "answers": {name: int(np.sum(here & (answers == name))) for name in ANTENNA_ANSWERS},
                 "all": {"mean_deg": mean, "sd_deg": sd, "n": n},
                 "answering": {"mean_deg": a_mean, "sd_deg": a_sd, "n": a_n},
             }
@@ -251,15 +257,14 @@ def unilateral_answers(records: list[dict]) -> dict:
     or more in a row on one antenna): over every Kp, the stimuli from ``LONG_RUN_FROM`` on in
     a run, the share of each answer and their mean turn in the stimulated direction."""
     chosen = [r for r in records if r["exclusion"] == "unilateral" and "turn_answers" in r]
-    sides, _, angles, answers, positions = _antenna_samples(chosen, "turn_answers", "turn_run_positions")
-    deep = np.array(positions, dtype=int) >= LONG_RUN_FROM
-    answers = np.array(answers)[deep]
-    turns = np.array([turn_sign(side) * a for side, a in zip(sides, angles, strict=True)])[deep]
+    _, turns, answers, positions = _stimulated_turns(chosen, "turn_answers", "turn_run_positions")
+    deep = positions >= LONG_RUN_FROM
+    answers, turns = answers[deep], turns[deep]
     n = len(answers)
     return {
         "trials": len(chosen),
         "stimuli": n,
-        "answers_pct": {name: 100.0 * float(np.mean(answers == name)) if n else math.nan for name in ANSWERS},
+        "answers_pct": {name: 100.0 * float(np.mean(answers == name)) if n else math.nan for name in ANTENNA_ANSWERS},
         "mean_turn_deg": float(turns.mean()) if n else math.nan,
     }
 

@@ -98,17 +98,24 @@ def _meta(config: SweepConfig) -> dict:
     return {"config": config.to_dict(), "version": __version__, "digest": config.digest()}
 
 
-def check_folder(config: SweepConfig, out: Path) -> None:
-    """Refuse ``out`` if its ``sweep.json`` belongs to another configuration (or is unreadable)."""
+def read_meta(out: Path) -> dict:
+    """``out``'s ``sweep.json``: the configuration, version and digest it was begun with."""
     meta_path = out / "sweep.json"
-    if not meta_path.is_file():
-        return
     try:
-        existing = json.loads(meta_path.read_text())
-        digest = existing["digest"]
+        meta = json.loads(meta_path.read_text())
+        if not isinstance(meta, dict) or "config" not in meta or "digest" not in meta:
+            raise KeyError("a config and a digest")
     except (json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{meta_path}: not a sweep's metadata ({err}); remove it or choose another --out") from None
-    if digest != config.digest():
+    return meta
+
+
+def check_folder(config: SweepConfig, out: Path) -> None:
+    """Refuse ``out`` if its ``sweep.json`` belongs to another configuration (or is unreadable)."""
+    if not (out / "sweep.json").is_file():
+        return
+    existing = read_meta(out)
+    if existing["digest"] != config.digest():
         raise ValueError(
             f"{out} holds a sweep with other arguments or version ({existing.get('config')}, "
             f"version {existing.get('version')}); rerun with those, or choose another --out"
@@ -253,6 +260,32 @@ def load_all(config: SweepConfig, out: Path) -> list[dict]:
     return records
 
 
+def load_finished(folder: Path) -> tuple[SweepConfig, str, list[dict]]:
+    """A finished sweep's (or evaluation's) configuration, the digest its records carry and its
+    records, in beetle and trial order; a clear error for a folder that is not one, an unfinished
+    one, or a record of another configuration in it (``read_records``)."""
+    from dataclasses import fields
+
+    if not (folder / "sweep.json").is_file():
+        raise ValueError(f"{folder} is not a sweep or evaluate output folder (no sweep.json)")
+    meta = read_meta(folder)
+    given = {"decision_clock": "fixed", **meta["config"]}  # folders from before the option ran on the fixed clock
+    unknown = sorted(set(given) - {f.name for f in fields(SweepConfig)})
+    if unknown:
+        raise ValueError(f"{folder / 'sweep.json'}: configuration fields {unknown} are not this version's")
+    config = SweepConfig(**given)
+    records = []
+    for b in range(config.beetles):
+        records += read_records(record_file(folder, b), b, meta["digest"])[: config.trials]
+    total = config.beetles * config.trials
+    if len(records) < total:
+        raise ValueError(
+            f"{folder} is unfinished ({len(records)} of {total} trials): finish it with the command that began it "
+            "(the arguments in its sweep.json)"
+        )
+    return config, meta["digest"], records
+
+
 def one_sweep(config: SweepConfig, out: Path, executor: Executor) -> tuple[list[dict], dict]:
     total = config.beetles * config.trials
     before = {(r["beetle"], r["trial"]) for r in load_all(config, out)} if (out / "sweep.json").is_file() else set()
@@ -273,4 +306,4 @@ def one_sweep(config: SweepConfig, out: Path, executor: Executor) -> tuple[list[
     }
 
 
-__all__ = ["SweepConfig", "load_all", "one_sweep", "prepare", "read_records", "run_sweep"]
+__all__ = ["SweepConfig", "load_all", "load_finished", "one_sweep", "prepare", "read_records", "run_sweep"]

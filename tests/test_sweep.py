@@ -535,16 +535,17 @@ def test_report_writes_a_finished_sweeps_outputs_again_from_its_records(tmp_path
 
     out = tmp_path / "sweep"
     shutil.copytree(tiny_default, out)
-    table = (out / "table_s2.csv").read_text()
-    body = [line for line in (out / "report.md").read_text().splitlines() if "simulated s per wall s" not in line]
-    for name in ("table_s2.csv", "report.md", "summary.json"):
+    table, body = (out / "table_s2.csv").read_text(), (out / "report.md").read_text().splitlines()
+    for name in ("table_s2.csv", "report.md"):
         (out / name).unlink()
     assert main(["report", str(out)]) == 0
     assert (out / "table_s2.csv").read_text() == table
     text = (out / "report.md").read_text()
     assert "Written again from the records by `beetle-sim report`; they were simulated by this simulator." in text
-    again = [line for line in text.splitlines() if "simulated s per wall s" not in line and "Written again" not in line]
-    assert again == body
+    assert [line for line in text.splitlines() if "Written again" not in line] == body  # the invocation kept
+    (out / "summary.json").unlink()  # without it there is no invocation to tell
+    assert main(["report", str(out)]) == 0
+    assert "the last invocation" not in (out / "report.md").read_text()
     assert json.loads((out / "summary.json").read_text())["table_s2"]
     # records of another simulator (as after an upgrade): reported, and said so
     meta = json.loads((out / "sweep.json").read_text())
@@ -561,12 +562,14 @@ def test_report_writes_a_finished_sweeps_outputs_again_from_its_records(tmp_path
 def test_report_refuses_a_folder_that_is_not_a_finished_sweep(tmp_path, tiny_default, capsys):
     import shutil
 
-    assert "no sweep.json (not a sweep folder)" in _refusal(capsys, ["report", str(tmp_path)])
+    assert "not a sweep or evaluate output folder (no sweep.json)" in _refusal(capsys, ["report", str(tmp_path)])
     out = tmp_path / "sweep"
     shutil.copytree(tiny_default, out)
     path = record_file(out, 0)
     first, second = path.read_text().splitlines()
     path.write_text(first + "\n")
-    assert "holds 1 of its 2 trials: finish it with `beetle-sim sweep`" in _refusal(capsys, ["report", str(out)])
+    assert "is unfinished (1 of 2 trials): finish it with the command that began it" in _refusal(
+        capsys, ["report", str(out)]
+    )
     path.write_text(first + "\n" + json.dumps({**json.loads(second), "config_digest": "other"}) + "\n")
     assert "written by another configuration" in _refusal(capsys, ["report", str(out)])
