@@ -41,11 +41,10 @@ from beetle_sim.response import (
     SessionState,
     correlated_sides,
     draw_traits,
-    graded_rate,
     train_response,
     train_response_integral,
 )
-from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus
+from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus, Side
 
 ELYTRA_SPEED_GAIN_MM_S = 40.0
 """Fig. 1F / 3.1: elytra stimulation raises forward speed "~40 mm/s averagely"."""
@@ -144,10 +143,10 @@ def emulated_angles(
         math.sqrt(1 - a) * sd * emu.z_stimulus - 0.5 * (1 - a) * sd**2
     )
     sign = np.where(emu.side == 1, 1.0, -1.0)
-    saturated = np.where(
+    saturated = np.where(  # as ResponseModel.deliver: the fitted rates times yaw_rate_scale
         emu.side == 0,
-        graded_rate(params.yaw_rate_knots_hz, params.yaw_rate_deg_s[0], emu.frequency),
-        graded_rate(params.yaw_rate_knots_hz, params.yaw_rate_deg_s[1], emu.frequency),
+        params.saturated_yaw_rate(Side.LEFT, emu.frequency),
+        params.saturated_yaw_rate(Side.RIGHT, emu.frequency),
     )
     saturated = np.maximum(saturated, 0.0)
     commanded = sign * saturated * gain * emu.attenuation * integral + emu.wander_deg

@@ -124,11 +124,19 @@ def test_the_committed_parameters_reproduce_table_s1_on_beetles_the_fit_never_sa
         assert abs(sd - paper["sd_deg"]) <= 0.25 * paper["sd_deg"], (paper, sd)
 
 
-@pytest.mark.parametrize(("side", "frequency_hz"), [("left", 12.0), ("right", 30.0), ("right", 40.0)])
-def test_the_fits_emulated_turn_is_the_response_models_turn(side, frequency_hz):
+@pytest.mark.parametrize(
+    ("side", "frequency_hz", "yaw_rate_scale"), [("left", 12.0, 1.0), ("right", 30.0, 1.0), ("right", 40.0, 1.42)]
+)
+def test_the_fits_emulated_turn_is_the_response_models_turn(side, frequency_hz, yaw_rate_scale):
     """The fit's closed-form turning angle is what the simulator's response model produces over
-    the turn window for the same stimulus (no gain scatter, no wander, a fresh session)."""
-    params = replace(load_response_params(profile="s1"), gain_log_sd=(0.0, 0.0), wander_yaw_sd_deg_s=0.0)
+    the turn window for the same stimulus (no gain scatter, no wander, a fresh session), at the
+    fit's yaw rates and at the calibrated profile's scale of them."""
+    params = replace(
+        load_response_params(profile="s1"),
+        gain_log_sd=(0.0, 0.0),
+        wander_yaw_sd_deg_s=0.0,
+        yaw_rate_scale=yaw_rate_scale,
+    )
     protocol = CharacterizationProtocol()
     beetles = Beetles(1, "reduced", params=params)
     beetles.select(0, 3)
