@@ -528,12 +528,27 @@ def _mean_of(stats: dict, suffix: str) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
+def _table_s1_bins(stats: dict) -> int:
+    """Bins of one draw's Table S1 in the navigations that match the paper's, by the rule every
+    sweep report uses (``responses.table_s1_match``); a bin the draw has no turns in does not."""
+    rows = []
+    for name, mean in stats.items():
+        parts = name.split("/")
+        if parts[0] == "s1" and parts[-1] == "mean":
+            sd = stats.get(name[: -len("mean")] + "sd")
+            if mean is not None and sd is not None:
+                low = int(parts[2].split("-")[0])
+                rows.append({"side": parts[1], "freq_low_hz": low, "mean_deg": mean, "sd_deg": sd})
+    return responses.table_s1_match(rows)["bins_matched"] if rows else 0
+
+
 def reachability(bank: list[dict], targets: list[dict]) -> dict:
     """Whether the bank's simulator reaches the data's combination at all: the draws whose
     unilateral exclusions fall in the band, how many of those also succeed no more than the
     paper's interval allows (mean over the nine cells), how many succeed that little while
     turning at least 90 % of the paper's top-bin turn (Table S1 in the navigations, 33-40 Hz,
-    both antennae), and how those two move together across the draws."""
+    both antennae), and how those two move together across the draws; and how many draws meet
+    Table S1 in the navigations in 6 or more, and in all 8, of its bins."""
     paper = {t["name"]: t["value"] for t in targets}
     paper_success, paper_top = _mean_of(paper, "/success"), _mean_of(paper, "/33-40/mean")
     success = np.array([_mean_of(r["stats"], "/success") for r in bank])
@@ -543,12 +558,16 @@ def reachability(bank: list[dict], targets: list[dict]) -> dict:
     low_success = success <= SUCCESS_CI_HIGH_PCT
     both = np.isfinite(success) & np.isfinite(top)
     r = float(np.corrcoef(success[both], top[both])[0, 1]) if both.sum() > 2 else math.nan
+    table_s1 = np.array([_table_s1_bins(row["stats"]) for row in bank], dtype=int)
     return {
         "draws": len(bank),
         "unilateral_in_band": int(in_band.sum()),
         "and_success_at_most_ci_high": int((in_band & low_success).sum()),
         "draws_with_paper_top_bin_and_success": int((low_success & (top >= 0.9 * paper_top)).sum()),
         "success_top_bin_correlation": r,
+        "table_s1_at_least_6_bins": int((table_s1 >= 6).sum()),
+        "table_s1_all_8_bins": int((table_s1 == 8).sum()),
+        "table_s1_most_bins": int(table_s1.max(initial=0)),
         "paper_success_pct": paper_success,
         "paper_top_bin_deg": paper_top,
     }
@@ -621,5 +640,9 @@ def report_md(result: dict, targets: list[dict]) -> str:
             f"- correlation across the draws between mean cell success and the top-bin turn: "
             f"**{r['success_top_bin_correlation']:.2f}** (near 1: across the prior, a draw succeeds less only by "
             "turning less)",
+            f"- Table S1 in the navigations (a bin's mean within ±{responses.MEAN_TOLERANCE_DEG}° and its SD "
+            f"within ±{100 * responses.SD_TOLERANCE:.0f} % of the paper's): 6 or more of 8 bins in "
+            f"**{r['table_s1_at_least_6_bins']}** draws, all 8 in **{r['table_s1_all_8_bins']}** (the most: "
+            f"{r['table_s1_most_bins']})",
         ]
     return "\n".join(lines) + "\n"

@@ -142,6 +142,10 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
         tmp_path, monkeypatch, "--max-epochs", "3", *free, resume_with_cli=False, params=params
     )
     assert set(summary["posterior_median"]) == set(params)
+    reach = summary["reachability"]
+    report = (tmp_path / "cal" / "report.md").read_text()
+    assert f"6 or more of 8 bins in **{reach['table_s1_at_least_6_bins']}** draws" in report
+    assert 0 <= reach["table_s1_all_8_bins"] <= reach["table_s1_at_least_6_bins"] <= 10
 
 
 @pytest.mark.slow
@@ -194,3 +198,27 @@ def test_reachability_counts_the_draws_that_reach_the_data_combination():
     assert r["unilateral_in_band"] == 2 and r["and_success_at_most_ci_high"] == 1
     assert r["draws_with_paper_top_bin_and_success"] == 1  # the third: 26.5° >= 0.9 x 28°, success 72 %
     assert r["success_top_bin_correlation"] > 0.5
+    assert r["table_s1_at_least_6_bins"] == r["table_s1_all_8_bins"] == r["table_s1_most_bins"] == 0
+
+
+def test_reachability_counts_the_draws_that_meet_table_s1_as_every_sweep_report_does():
+    """A draw with the paper's eight cells matches all 8; moving one mean by 3° (over the ±2.5°)
+    and another SD by 40 % (over ±35 %) leaves 6; a missing bin does not match."""
+    from beetle_sim.reference import load_table_s1
+
+    def stats(shift=None, widen=None, drop=None):
+        out = {"exclusions/unilateral": 30}
+        for p in load_table_s1():
+            key = f"s1/{p['side']}/{p['freq_low_hz']}-{p['freq_high_hz']}"
+            mean = p["mean_deg"] + (3.0 if key == shift else 0.0)
+            sd = p["sd_deg"] * (1.4 if key == widen else 1.0)
+            out[f"{key}/mean"], out[f"{key}/sd"] = (None, None) if key == drop else (mean, sd)
+        return {"stats": out}
+
+    bank = [
+        stats(),
+        stats(shift="s1/left/10-16", widen="s1/right/33-40"),
+        stats(drop="s1/left/17-24"),
+    ]
+    r = cb.reachability(bank, [{"name": "s1/left/33-40/mean", "value": -27.0, "source": "test"}])
+    assert (r["table_s1_at_least_6_bins"], r["table_s1_all_8_bins"], r["table_s1_most_bins"]) == (3, 1, 8)
