@@ -41,6 +41,7 @@ from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig, design
 from beetle_sim.experiments.sweep import exclusive
 from beetle_sim.model_files import assets_dir
 from beetle_sim.profiles import posterior_path
+from beetle_sim.reference import load_table_s1
 
 CALIBRATED = (
     "yaw_rate_scale",
@@ -125,6 +126,11 @@ def load_targets(path: Path | None = None) -> list[dict]:
     return targets
 
 
+def _s1_name(row: dict) -> str:
+    """The target name of a Table S1 cell (a row of ``load_table_s1`` or of the navigations' table)."""
+    return f"s1/{row['side']}/{row['freq_low_hz']}-{row['freq_high_hz']}"
+
+
 def statistics(records: list[dict]) -> dict[str, float]:
     """A simulated experiment's values of every calibration target (NaN where undefined)."""
     out = {}
@@ -132,9 +138,8 @@ def statistics(records: list[dict]) -> dict[str, float]:
         for short, column in MEASURES.items():
             out[f"s2/{row['t_update_s']:g}/{row['kp']:g}/{short}"] = float(row[column])
     for row in responses.navigation_table_s1(records):
-        bin_ = f"{row['freq_low_hz']}-{row['freq_high_hz']}"
-        out[f"s1/{row['side']}/{bin_}/mean"] = float(row["mean_deg"])
-        out[f"s1/{row['side']}/{bin_}/sd"] = float(row["sd_deg"])
+        out[f"{_s1_name(row)}/mean"] = float(row["mean_deg"])
+        out[f"{_s1_name(row)}/sd"] = float(row["sd_deg"])
     counts = exclusion_counts(records)
     out["exclusions/unilateral"] = float(counts["unilateral"])
     out["exclusions/marker_loss"] = float(counts["marker_loss"])
@@ -528,17 +533,15 @@ def _mean_of(stats: dict, suffix: str) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
-def _table_s1_bins(stats: dict) -> int:
-    """Bins of one draw's Table S1 in the navigations that match the paper's, by the rule every
-    sweep report uses (``responses.table_s1_match``); a bin the draw has no turns in does not."""
+def _table_s1_bins(stats: dict, cells: list[dict]) -> int:
+    """Bins of one draw's Table S1 in the navigations (``cells``: the paper's) that match the
+    paper's, by the rule every sweep report uses (``responses.table_s1_match``); a bin the draw
+    has no turns in does not."""
     rows = []
-    for name, mean in stats.items():
-        parts = name.split("/")
-        if parts[0] == "s1" and parts[-1] == "mean":
-            sd = stats.get(name[: -len("mean")] + "sd")
-            if mean is not None and sd is not None:
-                low = int(parts[2].split("-")[0])
-                rows.append({"side": parts[1], "freq_low_hz": low, "mean_deg": mean, "sd_deg": sd})
+    for cell in cells:
+        mean, sd = stats.get(f"{_s1_name(cell)}/mean"), stats.get(f"{_s1_name(cell)}/sd")
+        if mean is not None and sd is not None:
+            rows.append({**cell, "mean_deg": mean, "sd_deg": sd})
     return responses.table_s1_match(rows)["bins_matched"] if rows else 0
 
 
@@ -558,7 +561,8 @@ def reachability(bank: list[dict], targets: list[dict]) -> dict:
     low_success = success <= SUCCESS_CI_HIGH_PCT
     both = np.isfinite(success) & np.isfinite(top)
     r = float(np.corrcoef(success[both], top[both])[0, 1]) if both.sum() > 2 else math.nan
-    table_s1 = np.array([_table_s1_bins(row["stats"]) for row in bank], dtype=int)
+    cells = load_table_s1()
+    table_s1 = np.array([_table_s1_bins(row["stats"], cells) for row in bank], dtype=int)
     return {
         "draws": len(bank),
         "unilateral_in_band": int(in_band.sum()),
