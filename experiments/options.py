@@ -182,3 +182,32 @@ def parse_vary(items: list[str], flag: str = "--vary", capture: bool = True) -> 
             raise ValueError(f"{flag} {name} needs one or more finite values (PARAM=V1,V2,...), got {values!r}")
         out.append((name, numbers))
     return out
+
+
+def add_set(parser: argparse.ArgumentParser) -> None:
+    """``--set PARAM=V`` (repeatable): model parameters changed from the profile's for the run."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="PARAM=V",
+        help="change a model parameter (a ResponseParams field, or a MocapParams one for the capture) from the "
+        "profile's value for this run (repeat to change several together; the report names them)",
+    )
+
+
+def parse_set(items: list[str], profile: str) -> dict[str, float]:
+    """``--set PARAM=V`` items as overrides (one value each, a parameter once), checked against
+    ``profile``'s model before anything runs: an error names the items and the allowed range."""
+    from beetle_sim.profiles import model_params
+
+    out = {}
+    for name, values in parse_vary(items, "--set"):
+        if len(values) != 1 or name in out:
+            raise ValueError(f"--set takes one value per parameter, once each: got {name}={values} (use --vary)")
+        out[name] = values[0]
+    try:
+        model_params(profile, out)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{' '.join(f'--set {item}' for item in items)}: {err}") from None
+    return out

@@ -16,10 +16,12 @@ from beetle_sim.experiments.options import (
     add_design,
     add_profile,
     add_seed,
+    add_set,
     add_workers,
     bounded_int,
     executor,
     output_folder,
+    parse_set,
     parse_vary,
 )
 from beetle_sim.experiments.protocol import SweepConfig
@@ -39,14 +41,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_seed(p, "--population-seed", help="which beetles: their individual traits (default population 0)")
     add_backend(p)
     add_profile(p)
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="PARAM=V",
-        help="change a model parameter (a ResponseParams field, or a MocapParams one for the capture) from the "
-        "profile's value for this sweep (repeat to change several together; the report marks them varied)",
-    )
+    add_set(p)
     p.add_argument(
         "--vary",
         action="append",
@@ -72,23 +67,9 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p.set_defaults(run=run_sweep_cmd)
 
 
-def parse_set(items: list[str]) -> dict[str, float]:
-    """``--set PARAM=V`` items as overrides (one value each; a parameter set once)."""
-    out = {}
-    for name, values in parse_vary(items, "--set"):
-        if len(values) != 1 or name in out:
-            raise ValueError(f"--set takes one value per parameter, once each: got {name}={values} (use --vary)")
-        out[name] = values[0]
-    return out
-
-
 def run_sweep_cmd(args: argparse.Namespace) -> dict:
     # Every --set and --vary value is checked before any sweep runs or any file is written.
-    overrides = parse_set(args.set)
-    try:
-        model_params(args.profile, overrides)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{' '.join(f'--set {item}' for item in args.set)}: {err}") from None
+    overrides = parse_set(args.set, args.profile)
     # The reruns after the sweep, each (label, value, its overrides, its folder): one per --vary
     # value (on top of --set), or one per posterior draw (under --set).
     reruns = [

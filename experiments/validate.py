@@ -1,6 +1,8 @@
 """``beetle-sim validate-reduced``: the reduced backend against the physics, on the same beetles.
 
-Two checks, each run on both backends with the same beetles (``--profile``), seeds and protocol:
+Two checks, each run on both backends with the same beetles (``--profile``, and ``--set`` for a
+region of the parameters a profile does not sit in, such as a calibration bank's), seeds and
+protocol:
 
 1. the replication sweep with the paper's P-controller (all nine Kp x t_update pairs): success
    rate over analysed trials within ``SUCCESS_TOLERANCE_PP`` percentage points, overall and per
@@ -30,11 +32,20 @@ from beetle_sim import jsonio
 from beetle_sim.beetle import make_beetle
 from beetle_sim.characterization import CharacterizationProtocol, run_characterization
 from beetle_sim.experiments.comparison import summarize
-from beetle_sim.experiments.options import add_profile, add_seed, add_workers, bounded_int, executor, output_folder
+from beetle_sim.experiments.options import (
+    add_profile,
+    add_seed,
+    add_set,
+    add_workers,
+    bounded_int,
+    executor,
+    output_folder,
+    parse_set,
+)
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
 from beetle_sim.experiments.responses import TABLE_S1_KP, navigation_turn
 from beetle_sim.experiments.sweep import one_sweep
-from beetle_sim.response import load_response_params
+from beetle_sim.profiles import model_params
 
 SUCCESS_TOLERANCE_PP = 10.0
 """Overall success rates within 10 points; per t_update 15 (fewer trials)."""
@@ -61,6 +72,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_workers(p)
     add_seed(p)
     add_profile(p)
+    add_set(p)
     p.add_argument("--out", type=output_folder, default=Path("out/validate_reduced"))
     p.set_defaults(run=run)
 
@@ -141,10 +153,11 @@ def characterization_checks(physics: dict, reduced: dict) -> list[dict]:
     return checks
 
 
-def characterize(backend: str, beetles: int, seed: int, ex, profile: str = "s1") -> dict:
+def characterize(backend: str, beetles: int, seed: int, ex, profile: str = "s1", overrides: dict | None = None) -> dict:
+    """The Table S1 characterisation of ``profile`` (with ``overrides``) on ``backend``."""
     protocol = CharacterizationProtocol(beetles=beetles)
     started = time.perf_counter()
-    beetle = make_beetle(backend, 0, load_response_params(profile=profile))
+    beetle = make_beetle(backend, 0, model_params(profile, overrides)[0])
     result = run_characterization(protocol, beetle, 0, seed, ex)
     return {
         "table_s1": result.table_s1(protocol.outlier_sd),
@@ -154,13 +167,15 @@ def characterize(backend: str, beetles: int, seed: int, ex, profile: str = "s1")
     }
 
 
-def validation_md(checks: list[dict], timing: dict, profile: str = "s1") -> str:
+def validation_md(checks: list[dict], timing: dict, profile: str = "s1", overrides: dict | None = None) -> str:
     passed = sum(c["holds"] for c in checks)
+    changed = "".join(f" --set {k}={v:g}" for k, v in (overrides or {}).items())
+    beetles = f"profile `{profile}`" + (f" with{changed.replace(' --set ', ' ')}" if changed else "")
     lines = [
         "# The reduced backend against the physics",
         "",
-        f"{passed} of {len(checks)} checks hold. Same beetles (profile `{profile}`), seeds and protocols on "
-        f"both backends (`beetle-sim validate-reduced --profile {profile}`); tolerances are in "
+        f"{passed} of {len(checks)} checks hold. Same beetles ({beetles}), seeds and protocols on "
+        f"both backends (`beetle-sim validate-reduced --profile {profile}{changed}`); tolerances are in "
         "`experiments/validate.py`.",
         "",
         "| Check | physics | reduced | target | holds |",
@@ -185,20 +200,26 @@ def validation_md(checks: list[dict], timing: dict, profile: str = "s1") -> str:
 
 
 def run(args: argparse.Namespace) -> dict:
+    overrides = parse_set(args.set, args.profile)  # checked before anything runs
     with executor(args) as ex:
-        return _run(args, ex)
+        return _run(args, ex, overrides)
 
 
-def _run(args: argparse.Namespace, ex) -> dict:
+def _run(args: argparse.Namespace, ex, overrides: dict) -> dict:
     sweeps, timing = {}, {}
     for backend in ("physics", "reduced"):
-        config = SweepConfig(beetles=args.beetles, seed=args.seed, backend=backend, profile=args.profile)
+        config = SweepConfig(
+            beetles=args.beetles, seed=args.seed, backend=backend, profile=args.profile, response_overrides=overrides
+        )
         started = time.perf_counter()
         records, info = one_sweep(config, args.out / f"sweep_{backend}", ex)
         sweeps[backend] = records
         timing.setdefault("P-controller sweep", {})[f"{backend}_wall_s"] = time.perf_counter() - started
         timing["P-controller sweep"][f"{backend}_rtf"] = info["simulated_per_wall_s"]
-    chars = {b: characterize(b, args.characterize_beetles, args.seed, ex, args.profile) for b in ("physics", "reduced")}
+    chars = {
+        b: characterize(b, args.characterize_beetles, args.seed, ex, args.profile, overrides)
+        for b in ("physics", "reduced")
+    }
     timing["Table S1 characterisation"] = {
         **{f"{b}_wall_s": c["wall_s"] for b, c in chars.items()},
         **{f"{b}_rtf": c["simulated_s"] / c["wall_s"] for b, c in chars.items()},
@@ -206,7 +227,7 @@ def _run(args: argparse.Namespace, ex) -> dict:
     checks = sweep_checks(sweeps["physics"], sweeps["reduced"])
     checks += characterization_checks(chars["physics"], chars["reduced"])
     args.out.mkdir(parents=True, exist_ok=True)
-    text = validation_md(checks, timing, args.profile)
+    text = validation_md(checks, timing, args.profile, overrides)
     (args.out / "validation.md").write_text(text)
     result = {
         "checks": checks,
@@ -214,6 +235,7 @@ def _run(args: argparse.Namespace, ex) -> dict:
         "total": len(checks),
         "all_hold": all(c["holds"] for c in checks),
         "profile": args.profile,
+        "overrides": overrides,
         "timing": timing,
     }
     (args.out / "validation.json").write_text(jsonio.dumps(result, indent=1) + "\n")

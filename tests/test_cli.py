@@ -96,6 +96,8 @@ def test_build_assets_writes_the_exports(tmp_path, capsys):
         (["render", "--beetle-id", "-1", "--out", "OUT/t.mp4"], "argument --beetle-id: must be an integer in [0,"),
         (["render", "--max-time", "-1", "--out", "OUT/t.mp4"], "argument --max-time: must be a number in [1, 3600]"),
         (["validate-reduced", "--characterize-beetles", "0", "--out", "OUT"], "argument --characterize-beetles"),
+        (["validate-reduced", "--set", "antenna_miss_probability=2", "--out", "OUT"], "antenna_miss_probability must"),
+        (["sweep", "--set", "antenna_miss_probability=2", "--out", "OUT"], "antenna_miss_probability must be in [0"),
         (["profile", "--param", "wander_yaw_sd_deg_s=-1", "--out", "OUT"], "--param wander_yaw_sd_deg_s=-1: Resp"),
         (["profile", "--param", "wander_yaw_sd_deg_s=1", "--with", "wander_tau_s=-1", "--out", "OUT"], "--with wan"),
         (["profile", "--param", "wander_yaw_sd_deg_s=1", "--turn-window", "0", "--out", "OUT"], "--turn-window: "),

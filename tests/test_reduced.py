@@ -119,3 +119,18 @@ def test_validation_compares_the_exclusions_and_the_navigation_turns_the_calibra
     assert (unilateral["physics"], unilateral["reduced"]) == (4, 0)
     assert unilateral["holds"] is (4 <= unilateral_tolerance(4, 10))
     assert checks["turning angle deg, analysed Kp 0.5 navigations"]["holds"]
+
+
+def test_validation_runs_the_beetles_its_set_names_and_says_so():
+    """``validate-reduced --set``: the overrides reach the beetles it characterises (a doubled
+    yaw-rate scale turns further in every cell) and its report names them."""
+    from beetle_sim.experiments.validate import characterize, validation_md
+
+    def turns(overrides):
+        table = characterize("reduced", 8, 0, Executor(), "prior", overrides)["table_s1"]
+        return np.array([abs(row["mean_deg"]) for row in table])
+
+    assert np.all(turns({"yaw_rate_scale": 2.0}) > 1.3 * turns({}))
+    text = validation_md([], {}, "prior", {"yaw_rate_scale": 2.0})
+    assert "profile `prior` with yaw_rate_scale=2" in text
+    assert "`beetle-sim validate-reduced --profile prior --set yaw_rate_scale=2`" in text
