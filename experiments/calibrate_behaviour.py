@@ -533,7 +533,7 @@ def _mean_of(stats: dict, suffix: str) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
-def _table_s1_bins(stats: dict, cells: list[dict]) -> int:
+def table_s1_bins(stats: dict, cells: list[dict]) -> int:
     """Bins of one draw's Table S1 in the navigations (``cells``: the paper's) that match the
     paper's, by the rule every sweep report uses (``responses.table_s1_match``); a bin the draw
     has no turns in does not."""
@@ -562,7 +562,7 @@ def reachability(bank: list[dict], targets: list[dict]) -> dict:
     both = np.isfinite(success) & np.isfinite(top)
     r = float(np.corrcoef(success[both], top[both])[0, 1]) if both.sum() > 2 else math.nan
     cells = load_table_s1()
-    table_s1 = np.array([_table_s1_bins(row["stats"], cells) for row in bank], dtype=int)
+    table_s1 = np.array([table_s1_bins(row["stats"], cells) for row in bank], dtype=int)
     return {
         "draws": len(bank),
         "unilateral_in_band": int(in_band.sum()),

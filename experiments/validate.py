@@ -169,8 +169,9 @@ def characterize(backend: str, beetles: int, seed: int, ex, profile: str = "s1",
 
 def validation_md(checks: list[dict], timing: dict, profile: str = "s1", overrides: dict | None = None) -> str:
     passed = sum(c["holds"] for c in checks)
-    changed = "".join(f" --set {k}={v:g}" for k, v in (overrides or {}).items())
-    beetles = f"profile `{profile}`" + (f" with{changed.replace(' --set ', ' ')}" if changed else "")
+    settings = [f"{k}={v:g}" for k, v in (overrides or {}).items()]
+    changed = "".join(f" --set {s}" for s in settings)
+    beetles = f"profile `{profile}`" + (f" with {' '.join(settings)}" if settings else "")
     lines = [
         "# The reduced backend against the physics",
         "",

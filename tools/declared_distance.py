@@ -2,7 +2,7 @@
 
     .venv/bin/python tools/declared_distance.py --bank out/cal12 out/sweep_a out/sweep_b ...
 
-For each sweep folder (its ``records/``), every target of ``assets/calibration_data.json`` is
+For each finished sweep folder (read by ``sweep.load_finished``), every target of ``assets/calibration_data.json`` is
 computed as the bank computes it (``calibrate_behaviour.statistics``), its difference from the
 paper's value divided by the bank's spread of it (IQR / 1.349 over the bank's draws), squared,
 and summed: in total and by group (Table S1's 16 moments, Table S2's 54 cells, the 2 exclusion
@@ -15,7 +15,6 @@ This is the distance of docs/measured.md's stop-33 tables (the twelfth bank's sp
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,8 @@ GROUPS = {"Table S1": "s1/", "Table S2": "s2/", "exclusions": "exclusions/", "Fi
 
 def main() -> None:
     from beetle_sim.experiments import calibrate_behaviour as cb
+    from beetle_sim.experiments.analysis import outcome_counts
+    from beetle_sim.experiments.sweep import load_finished
     from beetle_sim.reference import load_table_s1
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -43,19 +44,16 @@ def main() -> None:
     scale = np.maximum((q75 - q25) / 1.349, 1e-9)
     cells = load_table_s1()
     for folder in args.sweeps:
-        files = sorted((folder / "records").glob("*.jsonl"))
-        if not files:
-            raise SystemExit(f"{folder}: no records/*.jsonl (not a sweep folder)")
-        records = [json.loads(line) for f in files for line in f.read_text().splitlines() if line.strip()]
+        _, _, records = load_finished(folder)
         stats = cb.statistics(records)
         z2 = ((np.array([stats.get(n, np.nan) for n in names]) - paper) / scale) ** 2
         parts = {g: np.nansum(z2[[n.startswith(p) for n in names]]) for g, p in GROUPS.items()}
-        timeouts = [r for r in records if r["outcome"] not in ("reached", "left_floor")]
+        timeouts = outcome_counts(records)["timeout"]
         print(
             f"{folder}: distance {np.nansum(z2):.0f} ("
             + ", ".join(f"{g} {v:.1f}" for g, v in parts.items())
-            + f"); Table S1 bins {cb._table_s1_bins(stats, cells)}/8; unilateral {stats['exclusions/unilateral']:.0f}; "
-            f"time-outs {len(timeouts)} ({sum(not r['excluded'] for r in timeouts)} analysed)"
+            + f"); Table S1 bins {cb.table_s1_bins(stats, cells)}/8; unilateral {stats['exclusions/unilateral']:.0f}; "
+            f"time-outs {sum(timeouts.values())} ({timeouts['analysed']} analysed)"
         )
 
 
