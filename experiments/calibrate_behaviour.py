@@ -232,6 +232,57 @@ def run_bank(
     return sorted(done, key=lambda r: r["index"])
 
 
+ADOPT_REPLAYS = 3
+"""Draws of an adopted bank simulated again before it is taken (``adopt_bank``)."""
+
+
+def adopt_bank(source: Path, out: Path, draws: int, seed: int, beetles: int, ex, params: tuple[str, ...]) -> dict:
+    """Take another bank's prior draws into ``out/bank.jsonl`` (``--adopt``): a bank simulated
+    under other beetle-sim source (a later commit that changed a report or a docstring) is
+    another configuration to ``run_bank``, which would simulate it afresh. It is taken only when
+    its draws are this ``--seed``'s prior draws of ``params`` and ``ADOPT_REPLAYS`` of them (the
+    first, middle and last taken) simulated again here give the very same statistics; each
+    taken row keeps the digest it was simulated under as ``adopted_from``."""
+    path = source / "bank.jsonl" if source.is_dir() else source
+    if not path.is_file():
+        raise ValueError(f"--adopt {source}: no bank.jsonl there")
+    if path.resolve() == (out / "bank.jsonl").resolve():
+        raise ValueError(f"--adopt {source} is this calibration's own bank")
+    rows = [r for r in read_bank(path) if bank_round(r) == 1 and r["index"] < draws]
+    if not rows:
+        raise ValueError(f"--adopt {path}: no prior draw with index below --draws {draws}")
+    expected = prior_draws(seed, draws, params)
+    for row in rows:
+        if tuple(row["theta"]) != tuple(params):
+            raise ValueError(
+                f"--adopt {path}: draw {row['index']} calibrates {', '.join(row['theta'])}, not {', '.join(params)}"
+            )
+        if row["theta"] != expected[row["index"]]:
+            raise ValueError(f"--adopt {path}: draw {row['index']} is not prior draw {row['index']} of --seed {seed}")
+    have = {r["index"] for r in read_bank(out / "bank.jsonl")}
+    new = sorted((r for r in rows if r["index"] not in have), key=lambda r: r["index"])
+    if not new:
+        return {"source": str(path), "rows": 0, "replayed": []}
+    picks = sorted({new[0]["index"], new[len(new) // 2]["index"], new[-1]["index"]})[:ADOPT_REPLAYS]
+    by_index = {r["index"]: r for r in new}
+    jobs = [(i, by_index[i]["theta"], beetles) for i in picks]
+    for _, fresh in ex.stream(simulate_unit, jobs):
+        old = json.loads(jsonio.dumps(by_index[fresh["index"]]["stats"]))
+        now = json.loads(jsonio.dumps(fresh["stats"]))
+        differ = sorted(k for k in old.keys() | now.keys() if old.get(k) != now.get(k))
+        if differ:
+            k = differ[0]
+            raise ValueError(
+                f"--adopt {path}: draw {fresh['index']} simulated here gives {k} = {now.get(k)}, the bank "
+                f"{old.get(k)} ({len(differ)} statistics differ): that bank's simulator is not this one"
+            )
+    with (out / "bank.jsonl").open("a") as f:
+        for row in new:
+            digest = draw_config(row["theta"], row["index"], beetles).digest()
+            f.write(jsonio.dumps({**row, "config_digest": digest, "adopted_from": row["config_digest"]}) + "\n")
+    return {"source": str(path), "rows": len(new), "replayed": picks}
+
+
 def bank_params(bank: list[dict]) -> tuple[str, ...]:
     """The parameters a bank calibrates (each row's draw names them, in order)."""
     return tuple(bank[0]["theta"])
@@ -269,42 +320,157 @@ class _NoTracking:
         pass
 
 
-def train_posterior(bank: list[dict], targets: list[dict], seed: int, max_epochs: int | None = None):
+def bank_round(row: dict) -> int:
+    """The round a bank row was drawn in: 1, the prior; r >= 2, the posterior of rounds < r."""
+    return int(row.get("round", 1))
+
+
+def train_posterior(
+    bank: list[dict], targets: list[dict], seed: int, max_epochs: int | None = None, proposals: dict | None = None
+):
     """NPE trained on the bank for ``targets``: the posterior, the paper's values as its
     condition, and the prior's box (low, high). Training stops when the validation loss has not
-    improved for 20 epochs (sbi's rule), or after ``max_epochs``."""
+    improved for 20 epochs (sbi's rule), or after ``max_epochs``.
+
+    Rows of a later round (``bank_round`` r >= 2) were drawn from the posterior ``proposals[r]``,
+    not the prior: with any of them the network is trained by sbi's atomic loss (APT, NPE-C),
+    which corrects for the proposal whatever it was, plus maximum likelihood on the prior rows
+    (``use_combined_loss``: it keeps the density from leaking out of the bounded prior)."""
     import torch
     from sbi.inference import NPE
     from sbi.utils import BoxUniform
 
     names = [t["name"] for t in targets]
     theta, x = bank_matrices(bank, names)
+    rounds = np.array([bank_round(r) for r in bank])
     _, low, high = load_priors(bank_params(bank))
     torch.manual_seed(seed)
-    prior = BoxUniform(torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32))
+    low32, high32 = torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32)
+    prior = BoxUniform(low32, high32)
+    # The prior's density is zero at its upper bound (torch's Uniform): a draw that rounds onto
+    # it in float32 would give the atomic loss an infinite term, so it is kept just inside.
+    theta32 = torch.minimum(torch.tensor(theta, dtype=torch.float32), torch.nextafter(high32, low32))
     inference = NPE(prior=prior, show_progress_bars=False, tracker=_NoTracking())
-    inference.append_simulations(torch.tensor(theta, dtype=torch.float32), torch.tensor(x, dtype=torch.float32))
+    for r in sorted(set(rounds.tolist())):  # the prior's rows first: sbi counts rounds as they come
+        rows = torch.from_numpy(rounds == r)
+        proposal = None if r == 1 else (proposals or {}).get(r)
+        if r > 1 and proposal is None:
+            raise ValueError(f"round {r}'s bank rows need the posterior they were drawn from")
+        inference.append_simulations(theta32[rows], torch.tensor(x, dtype=torch.float32)[rows], proposal)
     estimator = inference.train(
-        training_batch_size=min(100, len(bank)), show_train_summary=False, max_num_epochs=max_epochs or 2**31 - 1
+        training_batch_size=min(100, len(bank)),
+        show_train_summary=False,
+        max_num_epochs=max_epochs or 2**31 - 1,
+        use_combined_loss=bool((rounds > 1).any()),
     )
     observed = torch.tensor([[t["value"] for t in targets]], dtype=torch.float32)
-    return inference.build_posterior(estimator), observed, low, high
+    # the paper's values as the default condition: sbi asks it of a later round's proposal
+    return inference.build_posterior(estimator).set_default_x(observed), observed, low, high
+
+
+SAMPLE_BATCHES = 50
+"""``sample_in_prior`` draws at most this many batches of 4 x the samples asked for."""
+
+
+def sample_in_prior(posterior, observed, low: np.ndarray, high: np.ndarray, samples: int) -> tuple[np.ndarray, float]:
+    """``samples`` draws of ``posterior`` at ``observed`` inside the prior's box, and the
+    fraction of the network's draws that fell outside it (its leakage). Drawn from the network
+    directly, the draws outside dropped, in batches of 4 x ``samples`` until enough fall inside
+    (at most ``SAMPLE_BATCHES``): rejection inside sbi can stall when the paper's values lie
+    where the simulator rarely goes. A large leakage says the model misses the data; if fewer
+    than 10 draws of the first batch fall inside, its first ``samples`` are clipped to the box."""
+    kept, drawn_count = [], 0
+    for _ in range(SAMPLE_BATCHES):
+        with warnings.catch_warnings():  # sbi warns of the draws outside the prior: the leakage, reported
+            warnings.filterwarnings("ignore", message=".*lie outside the prior support")
+            drawn = posterior.sample((4 * samples,), x=observed, show_progress_bars=False, reject_outside_prior=False)
+        drawn = drawn.detach().numpy().astype(float)
+        drawn_count += len(drawn)
+        kept.append(drawn[np.all((drawn >= low) & (drawn < high), axis=1)])  # the prior's support
+        if sum(map(len, kept)) >= samples or sum(map(len, kept)) < 10:  # enough, or hopeless: clipped
+            break
+    inside = np.concatenate(kept)
+    leakage = float(1.0 - len(inside) / drawn_count)
+    if len(inside) < 10:
+        return np.clip(drawn[:samples], low, np.nextafter(high, low)), leakage
+    return inside[:samples], leakage
 
 
 def fit_posterior(
-    bank: list[dict], targets: list[dict], seed: int, samples: int = 2000, max_epochs: int | None = None
+    bank: list[dict],
+    targets: list[dict],
+    seed: int,
+    samples: int = 2000,
+    max_epochs: int | None = None,
+    proposals: dict | None = None,
 ) -> tuple[np.ndarray, float]:
     """Posterior samples at the paper's values (samples, params) from ``train_posterior``, and
-    the fraction of the network's draws that fell outside the prior (its leakage)."""
-    posterior, observed, low, high = train_posterior(bank, targets, seed, max_epochs)
-    # Drawn from the network directly, then the draws outside the prior's box dropped: rejection
-    # inside sbi can stall when the paper's values lie where the simulator rarely goes. The share
-    # dropped (the leakage) is reported: a large one says the model misses the data.
-    drawn = posterior.sample((4 * samples,), x=observed, show_progress_bars=False, reject_outside_prior=False)
-    drawn = drawn.detach().numpy().astype(float)
-    inside = np.all((drawn >= low) & (drawn <= high), axis=1)
-    kept = drawn[inside][:samples] if inside.sum() >= 10 else np.clip(drawn[:samples], low, high)
-    return kept, float(1.0 - inside.mean())
+    the posterior's leakage (``sample_in_prior``)."""
+    posterior, observed, low, high = train_posterior(bank, targets, seed, max_epochs, proposals)
+    return sample_in_prior(posterior, observed, low, high, samples)
+
+
+ROUND_INDEX = 1_000_000
+"""Draw k of round r >= 2 is bank draw ``r * ROUND_INDEX + k`` (its own trial seed and
+population, never a prior draw's: ``--draws`` is at most 100,000)."""
+MAX_ROUNDS = 5
+
+
+def run_round(
+    out: Path,
+    r: int,
+    bank: list[dict],
+    targets: list[dict],
+    count: int,
+    seed: int,
+    beetles: int,
+    ex,
+    max_epochs: int | None = None,
+    proposals: dict | None = None,
+    progress=None,
+):
+    """Round ``r`` of sequential NPE: the posterior of the bank's rounds before ``r`` (the
+    proposal), ``count`` draws of it inside the prior, and their simulations appended to
+    ``out/bank.jsonl`` as each finishes. The draws are written to ``out/round{r}.json`` before
+    any is simulated, so an interrupted round resumes on the very same draws. Returns the
+    round's rows and its proposal."""
+    import torch
+
+    params = bank_params(bank)
+    earlier = [row for row in bank if bank_round(row) < r]
+    proposal, observed, low, high = train_posterior(earlier, targets, seed + r, max_epochs, proposals)
+    path = out / f"round{r}.json"
+    if path.is_file():
+        saved = json.loads(path.read_text())
+        if saved["params"] != list(params) or saved["seed"] != seed or len(saved["draws"]) != count:
+            raise ValueError(
+                f"{path} holds {len(saved['draws'])} draws of {', '.join(saved['params'])} at --seed "
+                f"{saved['seed']}, not --round-draws {count} of {', '.join(params)} at --seed {seed}: give "
+                "this calibration a new --out"
+            )
+        draws = saved["draws"]
+    else:
+        torch.manual_seed(seed * 1000 + r)
+        samples, leakage = sample_in_prior(proposal, observed, low, high, count)
+        draws = [dict(zip(params, map(float, v), strict=True)) for v in samples]
+        record = {"round": r, "seed": seed, "params": list(params), "earlier_rows": len(earlier)}
+        path.write_text(json.dumps({**record, "proposal_leakage": leakage, "draws": draws}) + "\n")
+    have = {row["index"]: row for row in bank if bank_round(row) == r}
+    for row in have.values():
+        k = row["index"] - r * ROUND_INDEX
+        if not (0 <= k < count and row["theta"] == draws[k]):
+            raise ValueError(f"{out / 'bank.jsonl'}: draw {row['index']} is not a draw of {path}")
+    todo = [(r * ROUND_INDEX + k, theta, beetles) for k, theta in enumerate(draws) if r * ROUND_INDEX + k not in have]
+    rows = list(have.values())
+    with (out / "bank.jsonl").open("a") as f:
+        for _, row in ex.stream(simulate_unit, todo) if todo else ():
+            row["round"] = r
+            f.write(jsonio.dumps(row) + "\n")
+            f.flush()
+            rows.append(row)
+            if progress:
+                progress()
+    return sorted(rows, key=lambda row: row["index"]), proposal
 
 
 def write_posterior(samples: np.ndarray, path: Path, params: tuple[str, ...]) -> None:
@@ -440,6 +606,22 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         help="also calibrate this prior-profile parameter over its bracket in assets/profiles/prior.json "
         f"(repeat for several; always calibrated: {', '.join(CALIBRATED)})",
     )
+    p.add_argument(
+        "--rounds",
+        type=bounded_int(1, MAX_ROUNDS),
+        default=1,
+        help="rounds of sequential NPE: after the prior bank, each round simulates --round-draws draws of "
+        "the posterior of the rounds before (default 1: the prior bank alone)",
+    )
+    p.add_argument("--round-draws", type=bounded_int(10, 100_000), default=200, help="draws per round after the first")
+    p.add_argument(
+        "--adopt",
+        type=Path,
+        default=None,
+        metavar="BANK",
+        help="first take the prior draws of another bank (its folder or bank.jsonl), simulated under other "
+        f"beetle-sim source, once {ADOPT_REPLAYS} of them simulated again here match it exactly",
+    )
     add_seed(p, help="prior draws, network training and predictive simulations")
     add_workers(p)
     p.add_argument("--out", type=output_folder, default=Path("out/calibration"), help="output folder")
@@ -454,12 +636,33 @@ def run(args: argparse.Namespace) -> dict:
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     with exclusive(args.out, "calibration"), executor(args) as ex:
-        have = len(read_bank(args.out / "bank.jsonl"))
-        with tqdm(total=args.draws, initial=min(have, args.draws), desc="bank", unit="draw", disable=None) as bar:
-            bank = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update, params)
-        bank = [r for r in bank if r["index"] < args.draws]
+        adopted = None
+        if args.adopt is not None:
+            adopted = adopt_bank(args.adopt, args.out, args.draws, args.seed, args.beetles, ex, params)
+        have = len([r for r in read_bank(args.out / "bank.jsonl") if bank_round(r) == 1 and r["index"] < args.draws])
+        with tqdm(total=args.draws, initial=have, desc="bank", unit="draw", disable=None) as bar:
+            stored = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update, params)
+        bank = [r for r in stored if bank_round(r) == 1 and r["index"] < args.draws]
         bank_s = time.perf_counter() - started
-        samples, leakage = fit_posterior(bank, targets, args.seed, max_epochs=args.max_epochs)
+        rows, proposals = list(bank), {}
+        for r in range(2, args.rounds + 1):
+            before = [row for row in stored if bank_round(row) == r]
+            with tqdm(total=args.round_draws, initial=len(before), desc=f"round {r}", unit="draw", disable=None) as bar:
+                drawn, proposals[r] = run_round(
+                    args.out,
+                    r,
+                    rows + before,
+                    targets,
+                    args.round_draws,
+                    args.seed,
+                    args.beetles,
+                    ex,
+                    args.max_epochs,
+                    proposals,
+                    bar.update,
+                )
+            rows += drawn
+        samples, leakage = fit_posterior(rows, targets, args.seed, max_epochs=args.max_epochs, proposals=proposals)
         estimate = point(samples, params)
         checks = predictive(ex, samples, params, args.predictive, args.seed, args.beetles)
         loro, loro_points = loro_rows(
@@ -489,7 +692,14 @@ def run(args: argparse.Namespace) -> dict:
         "description": "The final posterior's median of the behaviour parameters (beetle-sim calibrate-behaviour), "
         "on top of the prior profile's other values.",
         "saw": list(SAW),
-        "bank": {"draws": len(bank), "seed": args.seed, "beetles": args.beetles, "calibrated": list(params)},
+        "bank": {
+            "draws": len(bank),
+            "rounds": args.rounds,
+            "round_draws": args.round_draws if args.rounds > 1 else 0,
+            "seed": args.seed,
+            "beetles": args.beetles,
+            "calibrated": list(params),
+        },
         "params": {
             **json.loads((assets_dir() / "profiles" / "prior.json").read_text())["params"],
             **{n: {"value": v, "source": "final posterior median (calibrate-behaviour)"} for n, v in estimate.items()},
@@ -502,6 +712,9 @@ def run(args: argparse.Namespace) -> dict:
     result = {
         "reachability": reachability(bank, targets),
         "bank_draws": len(bank),
+        "rounds": args.rounds,
+        "round_draws": args.round_draws if args.rounds > 1 else 0,
+        "adopted": adopted,
         "bank_wall_s": bank_s,
         "wall_s": time.perf_counter() - started,
         "posterior_median": estimate,
@@ -577,6 +790,25 @@ def reachability(bank: list[dict], targets: list[dict]) -> dict:
     }
 
 
+def _rounds_lines(result: dict) -> list[str]:
+    lines = []
+    adopted = result.get("adopted")
+    if adopted and adopted["rows"]:
+        replayed = ", ".join(map(str, adopted["replayed"]))
+        lines.append(
+            f"{adopted['rows']} of the prior draws were adopted from `{adopted['source']}` (simulated under other "
+            f"source) after draws {replayed} simulated again here gave the same statistics exactly."
+        )
+    if result.get("rounds", 1) > 1:
+        lines.append(
+            f"Then {result['rounds'] - 1} round(s) of sequential NPE, {result['round_draws']} draws each from the "
+            "posterior of the rounds before (sbi's atomic loss, with maximum likelihood on the prior draws). "
+            "The final posterior is trained on every round; each leave-one-row-out posterior on the prior draws "
+            "alone, so no held-out row chose where the simulator ran."
+        )
+    return [*lines, ""] if lines else []
+
+
 def report_md(result: dict, targets: list[dict]) -> str:
     from beetle_sim.experiments.analysis import load_paper_table_s2
 
@@ -587,6 +819,7 @@ def report_md(result: dict, targets: list[dict]) -> str:
         f"Bank: {result['bank_draws']} prior draws, each the replication protocol on the reduced backend "
         f"({result['bank_wall_s']:.0f} s); total {result['wall_s']:.0f} s. Data: `assets/calibration_data.json`.",
         "",
+        *_rounds_lines(result),
         "## Final posterior (median)",
         "",
         "| parameter | median | held out t_update 1.0 / 1.5 / 2.0 |",

@@ -6,6 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from beetle_sim import jsonio
 from beetle_sim.experiments import calibrate_behaviour as cb
 from beetle_sim.experiments.cli import main
 
@@ -222,3 +223,71 @@ def test_reachability_counts_the_draws_that_meet_table_s1_as_every_sweep_report_
     ]
     r = cb.reachability(bank, [{"name": "s1/left/33-40/mean", "value": -27.0, "source": "test"}])
     assert (r["table_s1_at_least_6_bins"], r["table_s1_all_8_bins"], r["table_s1_most_bins"]) == (3, 1, 8)
+
+
+def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path):
+    """Rows simulated under other source (another digest) are taken once three of them, simulated
+    again here, give the same statistics; a row the bank got wrong, or another seed's draws, are
+    refused, and nothing is written."""
+    from beetle_sim.executor import Executor
+
+    source, out = tmp_path / "old", tmp_path / "new"
+    source.mkdir()
+    out.mkdir()
+    with Executor(1) as ex:
+        rows = cb.run_bank(source, 4, 0, 1, ex)
+        old = [{**r, "config_digest": "another-source"} for r in rows]  # as a bank of another commit reads
+        (source / "bank.jsonl").write_text("".join(jsonio.dumps(r) + "\n" for r in old))
+        with pytest.raises(ValueError, match="draw 0 was simulated under another configuration"):
+            cb.run_bank(source, 4, 0, 1, ex)
+        with pytest.raises(ValueError, match=r"draw 0 is not prior draw 0 of --seed 1"):
+            cb.adopt_bank(source, out, 4, 1, 1, ex, cb.CALIBRATED)
+        wrong = [{**old[0], "stats": {**old[0]["stats"], "s2/1/0.5/success": -1.0}}, *old[1:]]
+        (source / "bank.jsonl").write_text("".join(jsonio.dumps(r) + "\n" for r in wrong))
+        with pytest.raises(ValueError, match=r"draw 0 simulated here gives s2/1/0.5/success = .*, the bank -1.0"):
+            cb.adopt_bank(source, out, 4, 0, 1, ex, cb.CALIBRATED)
+        assert not (out / "bank.jsonl").exists()
+        (source / "bank.jsonl").write_text("".join(jsonio.dumps(r) + "\n" for r in old))
+        adopted = cb.adopt_bank(source, out, 4, 0, 1, ex, cb.CALIBRATED)
+        assert adopted["rows"] == 4 and adopted["replayed"] == [0, 2, 3]
+        assert cb.adopt_bank(source, out, 4, 0, 1, ex, cb.CALIBRATED)["rows"] == 0  # taken once
+    bank = cb.run_bank(out, 4, 0, 1, ex=None)  # resumes under this simulator: nothing to simulate
+    assert [r["stats"] for r in bank] == [r["stats"] for r in cb.read_bank(source / "bank.jsonl")]
+    assert {r["adopted_from"] for r in bank} == {"another-source"}
+
+
+def test_a_later_round_draws_from_the_posterior_and_resumes_on_the_same_draws(tmp_path, monkeypatch):
+    """--rounds 2: ten draws of the first posterior, saved before they are simulated, appended to
+    the bank as round 2; the final posterior trained on both rounds (the atomic loss needs their
+    proposal); a round cut short resumes to the same lines, and another --round-draws is refused."""
+    from beetle_sim.executor import Executor
+
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "cal"
+    args = ["calibrate-behaviour", "--draws", "10", "--beetles", "1", "--predictive", "1", "--workers", "1"]
+    args += ["--max-epochs", "3", "--rounds", "2", "--round-draws", "10", "--out", str(out)]
+    assert main(args) == 0
+    lines = (out / "bank.jsonl").read_text().splitlines()
+    rows = [json.loads(line) for line in lines]
+    later = [r for r in rows if cb.bank_round(r) == 2]
+    assert len(rows) == 20 and [r["index"] for r in later] == [2 * cb.ROUND_INDEX + k for k in range(10)]
+    saved = json.loads((out / "round2.json").read_text())
+    assert [r["theta"] for r in later] == saved["draws"] and saved["earlier_rows"] == 10
+    _, low, high = cb.load_priors()
+    drawn = np.array([list(d.values()) for d in saved["draws"]])
+    assert np.all((drawn >= low) & (drawn <= high))
+    profile = json.loads((out / "calibrated.json").read_text())
+    assert profile["bank"]["rounds"] == 2 and profile["bank"]["round_draws"] == 10
+    assert "1 round(s) of sequential NPE, 10 draws each" in (out / "report.md").read_text()
+    targets, prior = cb.load_targets(), [r for r in rows if cb.bank_round(r) == 1]
+    (out / "bank.jsonl").write_text("\n".join(lines[:16]) + "\n")  # interrupted six draws into round 2
+    with Executor(1) as ex:
+        resumed, proposal = cb.run_round(out, 2, prior + later[:6], targets, 10, 0, 1, ex, max_epochs=3)
+        assert (out / "bank.jsonl").read_text().splitlines() == lines
+        assert [json.loads(jsonio.dumps(r)) for r in resumed] == later
+        with pytest.raises(ValueError, match=r"round2\.json holds 10 draws .* not --round-draws 12"):
+            cb.run_round(out, 2, prior + later, targets, 12, 0, 1, ex, max_epochs=3)
+    with pytest.raises(ValueError, match="round 2's bank rows need the posterior they were drawn from"):
+        cb.fit_posterior(prior + later, targets, 0, max_epochs=3)
+    samples, _ = cb.fit_posterior(prior + later, targets, 0, samples=50, max_epochs=3, proposals={2: proposal})
+    assert len(samples) == 50 and np.all((samples >= low) & (samples <= high))
