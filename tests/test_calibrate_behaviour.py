@@ -104,19 +104,22 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
         assert any(n.startswith("s2/") for n in names) and "exclusions/unilateral" in names
 
 
-def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED):
-    """The command on a tiny bank; then the bank cut as if interrupted after six draws and
-    resumed (by the command again, or by its bank step alone), ending with the same draws."""
+def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED, rounds=1):
+    """The command on a tiny bank (and ``rounds`` - 1 later rounds of ten posterior draws);
+    then the bank cut as if interrupted after six draws and resumed (by the command again, or by
+    its bank and round steps alone), ending with the same lines."""
     from beetle_sim.executor import Executor
 
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "cal"
     args = ["calibrate-behaviour", "--draws", "10", "--beetles", "1", "--predictive", "1", "--workers", "1", *extra]
+    args += ["--rounds", str(rounds), "--round-draws", "10"]
     assert main([*args, "--out", str(out)]) == 0
     bank = (out / "bank.jsonl").read_text().splitlines()
-    assert len(bank) == 10
+    assert len(bank) == 10 * rounds
     profile = json.loads((out / "calibrated.json").read_text())
     assert profile["profile"] == "calibrated" and "Table S2 (all nine cells)" in profile["saw"]
+    assert profile["bank"]["rounds"] == rounds
     posterior = (out / "posterior_samples.csv").read_text().splitlines()  # what --install ships
     assert posterior[0].split(",") == list(params) and len(posterior) > 1
     assert profile["bank"]["calibrated"] == list(params)
@@ -128,25 +131,46 @@ def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True, para
         assert main([*args, "--out", str(out)]) == 0
     else:
         with Executor(1) as ex:
-            assert len(cb.run_bank(out, 10, 0, 1, ex, params=params)) == 10
+            rows = cb.run_bank(out, 10, 0, 1, ex, params=params)
+            assert len(rows) == 10
+            for r in range(2, rounds + 1):
+                drawn, _ = cb.run_round(out, r, rows, cb.load_targets(), 10, 0, 1, ex, max_epochs=3)
+                rows += drawn
     assert (out / "bank.jsonl").read_text().splitlines() == bank
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal"]  # nothing (sbi's logs) in the working folder
     return summary
 
 
 def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
-    """The whole command on a tiny bank, its networks' training capped, and its bank resumed (the
-    slow test below trains the networks to sbi's stopping rule and resumes with the command)."""
+    """The whole command on a tiny bank and a second round of posterior draws, its networks'
+    training capped, and both resumed (the slow test below trains the networks to sbi's stopping
+    rule, on the prior bank alone, and resumes with the command)."""
     free = ("--free", "escape_speed_mm_s")  # one parameter more than the default set
     params = (*cb.CALIBRATED, "escape_speed_mm_s")
     summary = _small_calibration(
-        tmp_path, monkeypatch, "--max-epochs", "3", *free, resume_with_cli=False, params=params
+        tmp_path, monkeypatch, "--max-epochs", "3", *free, resume_with_cli=False, params=params, rounds=2
     )
     assert set(summary["posterior_median"]) == set(params)
     reach = summary["reachability"]
-    report = (tmp_path / "cal" / "report.md").read_text()
+    out = tmp_path / "cal"
+    report = (out / "report.md").read_text()
     assert f"6 or more of 8 bins in **{reach['table_s1_at_least_6_bins']}** draws" in report
     assert 0 <= reach["table_s1_all_8_bins"] <= reach["table_s1_at_least_6_bins"] <= 10
+    # the second round: ten draws of the first posterior inside the prior, saved before simulated
+    assert "1 round(s) of sequential NPE, 10 draws each" in report
+    rows = cb.read_bank(out / "bank.jsonl")
+    later = [r for r in rows if cb.bank_round(r) == 2]
+    assert [r["index"] for r in later] == [2 * cb.ROUND_INDEX + k for k in range(10)]
+    saved = json.loads((out / "round2.json").read_text())
+    assert [r["theta"] for r in later] == saved["draws"] and saved["earlier_rows"] == 10
+    _, low, high = cb.load_priors(params)
+    drawn = np.array([list(d.values()) for d in saved["draws"]])
+    assert np.all((drawn >= low) & (drawn < high))
+    targets, prior = cb.load_targets(), [r for r in rows if cb.bank_round(r) == 1]
+    with pytest.raises(ValueError, match=r"round2\.json holds 10 draws .* not --round-draws 12"):
+        cb.run_round(out, 2, rows, targets, 12, 0, 1, None, max_epochs=3)
+    with pytest.raises(ValueError, match="round 2's bank rows need the posterior they were drawn from"):
+        cb.fit_posterior(prior + later, targets, 0, max_epochs=3)
 
 
 @pytest.mark.slow
@@ -254,40 +278,3 @@ def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path):
     bank = cb.run_bank(out, 4, 0, 1, ex=None)  # resumes under this simulator: nothing to simulate
     assert [r["stats"] for r in bank] == [r["stats"] for r in cb.read_bank(source / "bank.jsonl")]
     assert {r["adopted_from"] for r in bank} == {"another-source"}
-
-
-def test_a_later_round_draws_from_the_posterior_and_resumes_on_the_same_draws(tmp_path, monkeypatch):
-    """--rounds 2: ten draws of the first posterior, saved before they are simulated, appended to
-    the bank as round 2; the final posterior trained on both rounds (the atomic loss needs their
-    proposal); a round cut short resumes to the same lines, and another --round-draws is refused."""
-    from beetle_sim.executor import Executor
-
-    monkeypatch.chdir(tmp_path)
-    out = tmp_path / "cal"
-    args = ["calibrate-behaviour", "--draws", "10", "--beetles", "1", "--predictive", "1", "--workers", "1"]
-    args += ["--max-epochs", "3", "--rounds", "2", "--round-draws", "10", "--out", str(out)]
-    assert main(args) == 0
-    lines = (out / "bank.jsonl").read_text().splitlines()
-    rows = [json.loads(line) for line in lines]
-    later = [r for r in rows if cb.bank_round(r) == 2]
-    assert len(rows) == 20 and [r["index"] for r in later] == [2 * cb.ROUND_INDEX + k for k in range(10)]
-    saved = json.loads((out / "round2.json").read_text())
-    assert [r["theta"] for r in later] == saved["draws"] and saved["earlier_rows"] == 10
-    _, low, high = cb.load_priors()
-    drawn = np.array([list(d.values()) for d in saved["draws"]])
-    assert np.all((drawn >= low) & (drawn <= high))
-    profile = json.loads((out / "calibrated.json").read_text())
-    assert profile["bank"]["rounds"] == 2 and profile["bank"]["round_draws"] == 10
-    assert "1 round(s) of sequential NPE, 10 draws each" in (out / "report.md").read_text()
-    targets, prior = cb.load_targets(), [r for r in rows if cb.bank_round(r) == 1]
-    (out / "bank.jsonl").write_text("\n".join(lines[:16]) + "\n")  # interrupted six draws into round 2
-    with Executor(1) as ex:
-        resumed, proposal = cb.run_round(out, 2, prior + later[:6], targets, 10, 0, 1, ex, max_epochs=3)
-        assert (out / "bank.jsonl").read_text().splitlines() == lines
-        assert [json.loads(jsonio.dumps(r)) for r in resumed] == later
-        with pytest.raises(ValueError, match=r"round2\.json holds 10 draws .* not --round-draws 12"):
-            cb.run_round(out, 2, prior + later, targets, 12, 0, 1, ex, max_epochs=3)
-    with pytest.raises(ValueError, match="round 2's bank rows need the posterior they were drawn from"):
-        cb.fit_posterior(prior + later, targets, 0, max_epochs=3)
-    samples, _ = cb.fit_posterior(prior + later, targets, 0, samples=50, max_epochs=3, proposals={2: proposal})
-    assert len(samples) == 50 and np.all((samples >= low) & (samples <= high))
