@@ -387,7 +387,8 @@ def sample_in_prior(posterior, observed, low: np.ndarray, high: np.ndarray, samp
         drawn = drawn.detach().numpy().astype(float)
         drawn_count += len(drawn)
         kept.append(drawn[np.all((drawn >= low) & (drawn < high), axis=1)])  # the prior's support
-        if sum(map(len, kept)) >= samples or sum(map(len, kept)) < 10:  # enough, or hopeless: clipped
+        inside_count = sum(map(len, kept))
+        if inside_count >= samples or inside_count < 10:  # enough, or hopeless: clipped below
             break
     inside = np.concatenate(kept)
     leakage = float(1.0 - len(inside) / drawn_count)
@@ -414,6 +415,7 @@ ROUND_INDEX = 1_000_000
 """Draw k of round r >= 2 is bank draw ``r * ROUND_INDEX + k`` (its own trial seed and
 population, never a prior draw's: ``--draws`` is at most 100,000)."""
 MAX_ROUNDS = 5
+"""``--rounds`` at most (round r's indices stay below the predictive draws' 10,000,000)."""
 
 
 def run_round(
@@ -454,13 +456,15 @@ def run_round(
         samples, leakage = sample_in_prior(proposal, observed, low, high, count)
         draws = [dict(zip(params, map(float, v), strict=True)) for v in samples]
         record = {"round": r, "seed": seed, "params": list(params), "earlier_rows": len(earlier)}
-        path.write_text(json.dumps({**record, "proposal_leakage": leakage, "draws": draws}) + "\n")
+        partial = path.with_suffix(".json.part")  # written whole, then renamed: a cut write leaves no half file
+        partial.write_text(json.dumps({**record, "proposal_leakage": leakage, "draws": draws}) + "\n")
+        partial.replace(path)
+    indices = [r * ROUND_INDEX + k for k in range(count)]
     have = {row["index"]: row for row in bank if bank_round(row) == r}
     for row in have.values():
-        k = row["index"] - r * ROUND_INDEX
-        if not (0 <= k < count and row["theta"] == draws[k]):
+        if row["index"] not in indices or row["theta"] != draws[indices.index(row["index"])]:
             raise ValueError(f"{out / 'bank.jsonl'}: draw {row['index']} is not a draw of {path}")
-    todo = [(r * ROUND_INDEX + k, theta, beetles) for k, theta in enumerate(draws) if r * ROUND_INDEX + k not in have]
+    todo = [(i, theta, beetles) for i, theta in zip(indices, draws, strict=True) if i not in have]
     rows = list(have.values())
     with (out / "bank.jsonl").open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
@@ -736,11 +740,11 @@ def run(args: argparse.Namespace) -> dict:
 
 UNILATERAL_BAND = (15.0, 45.0)
 """Issue 12's band for the unilateral exclusions (the paper's 30 of 228, 2.5)."""
-SUCCESS_CI_HIGH_PCT = 77.8
-"""The upper end of the paper's 95 % interval for its success over analysed trials (71 %, 2.5)."""
+SUCCESS_CI_LOW_PCT, SUCCESS_CI_HIGH_PCT = 63.8, 77.8
+"""The paper's 95 % interval for its success over analysed trials (71 %, 2.5)."""
 
 
-def _mean_of(stats: dict, suffix: str) -> float:
+def mean_of(stats: dict, suffix: str) -> float:
     """Mean size of the finite statistics named ``*suffix`` (sizes: the left turns are negative)."""
     values = [abs(v) for k, v in stats.items() if k.endswith(suffix) and v is not None and math.isfinite(v)]
     return float(np.mean(values)) if values else math.nan
@@ -766,9 +770,9 @@ def reachability(bank: list[dict], targets: list[dict]) -> dict:
     both antennae), and how those two move together across the draws; and how many draws meet
     Table S1 in the navigations in 6 or more, and in all 8, of its bins."""
     paper = {t["name"]: t["value"] for t in targets}
-    paper_success, paper_top = _mean_of(paper, "/success"), _mean_of(paper, "/33-40/mean")
-    success = np.array([_mean_of(r["stats"], "/success") for r in bank])
-    top = np.array([_mean_of(r["stats"], "/33-40/mean") for r in bank])
+    paper_success, paper_top = mean_of(paper, "/success"), mean_of(paper, "/33-40/mean")
+    success = np.array([mean_of(r["stats"], "/success") for r in bank])
+    top = np.array([mean_of(r["stats"], "/33-40/mean") for r in bank])
     excluded = np.array([r["stats"].get("exclusions/unilateral", math.nan) for r in bank], dtype=float)
     in_band = (excluded >= UNILATERAL_BAND[0]) & (excluded <= UNILATERAL_BAND[1])
     low_success = success <= SUCCESS_CI_HIGH_PCT

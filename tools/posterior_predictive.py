@@ -19,13 +19,6 @@ from pathlib import Path
 import numpy as np
 
 
-def mean_of(stats: dict, suffix: str) -> float:
-    """The mean over Table S2's cells of one measure (``suffix`` such as ``/success``)."""
-    values = [v for k, v in stats.items() if k.startswith("s2/") and k.endswith(suffix) and v is not None]
-    values = [v for v in values if np.isfinite(v)]
-    return float(np.mean(values)) if values else float("nan")
-
-
 def main() -> None:
     from beetle_sim.executor import Executor
     from beetle_sim.experiments import calibrate_behaviour as cb
@@ -49,11 +42,11 @@ def main() -> None:
     both = 0
     for sim in sorted(sims, key=lambda s: s["index"]):
         stats = sim["stats"]
-        success = mean_of(stats, "/success")
+        success = cb.mean_of(stats, "/success")
         bins = cb.table_s1_bins(stats, cells)
-        both += bool(cb.SUCCESS_CI_HIGH_PCT >= success >= 63.8 and bins >= 6)
+        both += bool(cb.SUCCESS_CI_LOW_PCT <= success <= cb.SUCCESS_CI_HIGH_PCT and bins >= 6)
         print(
-            f"draw {sim['index']}: mean cell success {success:.1f} % (paper {mean_of(paper, '/success'):.1f}); "
+            f"draw {sim['index']}: mean cell success {success:.1f} % (paper {cb.mean_of(paper, '/success'):.1f}); "
             f"unilateral {stats['exclusions/unilateral']:.0f}; Table S1 {bins}/8; "
             f"Fig. S5A {stats['s5a/failure_rise_points']:+.1f}"
         )
