@@ -27,6 +27,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import time
 import warnings
 from pathlib import Path
@@ -186,6 +187,14 @@ def prior_draws(seed: int, count: int, params: tuple[str, ...] = CALIBRATED) -> 
     return out
 
 
+def append_row(f, row: dict) -> None:
+    """One bank line appended, flushed and fsynced (as the sweep's records are): a driver
+    killed after it loses nothing it was told."""
+    f.write(jsonio.dumps(row) + "\n")
+    f.flush()
+    os.fsync(f.fileno())
+
+
 def read_bank(path: Path) -> list[dict]:
     if not path.is_file():
         return []
@@ -224,8 +233,7 @@ def run_bank(
     todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws, params)) if i not in have]
     with path.open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
-            f.write(jsonio.dumps(row) + "\n")
-            f.flush()
+            append_row(f, row)
             done.append(row)
             if progress:
                 progress()
@@ -279,7 +287,7 @@ def adopt_bank(source: Path, out: Path, draws: int, seed: int, beetles: int, ex,
     with (out / "bank.jsonl").open("a") as f:
         for row in new:
             digest = draw_config(row["theta"], row["index"], beetles).digest()
-            f.write(jsonio.dumps({**row, "config_digest": digest, "adopted_from": row["config_digest"]}) + "\n")
+            append_row(f, {**row, "config_digest": digest, "adopted_from": row["config_digest"]})
     return {"source": str(path), "rows": len(new), "replayed": picks}
 
 
@@ -469,8 +477,7 @@ def run_round(
     with (out / "bank.jsonl").open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
             row["round"] = r
-            f.write(jsonio.dumps(row) + "\n")
-            f.flush()
+            append_row(f, row)
             rows.append(row)
             if progress:
                 progress()
@@ -639,15 +646,21 @@ def run(args: argparse.Namespace) -> dict:
     params = calibrated_params(args.free)
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
+    phases = {}  # this run's seconds in each step (a resumed run times only what it did)
+
+    def lap(name: str) -> None:
+        phases[name] = time.perf_counter() - started - sum(phases.values())
+
     with exclusive(args.out, "calibration"), executor(args) as ex:
         adopted = None
         if args.adopt is not None:
             adopted = adopt_bank(args.adopt, args.out, args.draws, args.seed, args.beetles, ex, params)
+            lap("adoption")
         have = len([r for r in read_bank(args.out / "bank.jsonl") if bank_round(r) == 1 and r["index"] < args.draws])
         with tqdm(total=args.draws, initial=have, desc="bank", unit="draw", disable=None) as bar:
             stored = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update, params)
         bank = [r for r in stored if bank_round(r) == 1 and r["index"] < args.draws]
-        bank_s = time.perf_counter() - started
+        lap("prior bank")
         rows, proposals = list(bank), {}
         for r in range(2, args.rounds + 1):
             before = [row for row in stored if bank_round(row) == r]
@@ -666,12 +679,15 @@ def run(args: argparse.Namespace) -> dict:
                     bar.update,
                 )
             rows += drawn
+            lap(f"round {r}")
         samples, leakage = fit_posterior(rows, targets, args.seed, max_epochs=args.max_epochs, proposals=proposals)
         estimate = point(samples, params)
         checks = predictive(ex, samples, params, args.predictive, args.seed, args.beetles)
+        lap("final posterior and its checks")
         loro, loro_points = loro_rows(
             targets, bank, ex, args.seed, args.beetles, args.predictive, max_epochs=args.max_epochs
         )
+        lap("held-out posteriors")
     write_posterior(samples, args.out / "posterior_samples.csv", params)
     figure = _pairs_figure(samples, params, args.out)
     with (args.out / "loro_table_s2.csv").open("w", newline="") as f:
@@ -719,7 +735,7 @@ def run(args: argparse.Namespace) -> dict:
         "rounds": args.rounds,
         "round_draws": args.round_draws if args.rounds > 1 else 0,
         "adopted": adopted,
-        "bank_wall_s": bank_s,
+        "phase_wall_s": phases,
         "wall_s": time.perf_counter() - started,
         "posterior_median": estimate,
         "posterior_leakage": leakage,
@@ -731,7 +747,7 @@ def run(args: argparse.Namespace) -> dict:
     (args.out / "summary.json").write_text(jsonio.dumps(result, indent=1) + "\n")
     (args.out / "report.md").write_text(report_md(result, targets))
     print(
-        f"bank of {len(bank)} draws ({bank_s:.0f} s); posterior median: "
+        f"bank of {len(bank)} prior draws ({phases['prior bank']:.0f} s this run); posterior median: "
         + ", ".join(f"{k} {v:.3g}" for k, v in estimate.items())
     )
     print(f"wrote {args.out}/calibrated.json, loro_table_s2.csv, report.md, posterior_pairs.png")
@@ -820,8 +836,12 @@ def report_md(result: dict, targets: list[dict]) -> str:
     lines = [
         "# Behaviour calibration (simulation-based inference)",
         "",
-        f"Bank: {result['bank_draws']} prior draws, each the replication protocol on the reduced backend "
-        f"({result['bank_wall_s']:.0f} s); total {result['wall_s']:.0f} s. Data: `assets/calibration_data.json`.",
+        f"Bank: {result['bank_draws']} prior draws, each the replication protocol on the reduced backend. "
+        "Data: `assets/calibration_data.json`.",
+        "",
+        "This run's time (a resumed run counts only what it did): "
+        + ", ".join(f"{name} {seconds:.0f} s" for name, seconds in result["phase_wall_s"].items())
+        + f"; total {result['wall_s']:.0f} s.",
         "",
         *_rounds_lines(result),
         "## Final posterior (median)",

@@ -158,6 +158,9 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     assert 0 <= reach["table_s1_all_8_bins"] <= reach["table_s1_at_least_6_bins"] <= 10
     # the second round: ten draws of the first posterior inside the prior, saved before simulated
     assert "1 round(s) of sequential NPE, 10 draws each" in report
+    phases = ["prior bank", "round 2", "final posterior and its checks", "held-out posteriors"]
+    assert list(summary["phase_wall_s"]) == phases  # each step's own time, not the bank's alone
+    assert all(f"{name} " in report for name in phases) and "This run's time" in report
     rows = cb.read_bank(out / "bank.jsonl")
     later = [r for r in rows if cb.bank_round(r) == 2]
     assert [r["index"] for r in later] == [2 * cb.ROUND_INDEX + k for k in range(10)]
@@ -249,17 +252,23 @@ def test_reachability_counts_the_draws_that_meet_table_s1_as_every_sweep_report_
     assert (r["table_s1_at_least_6_bins"], r["table_s1_all_8_bins"], r["table_s1_most_bins"]) == (3, 1, 8)
 
 
-def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path):
+def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path, monkeypatch):
     """Rows simulated under other source (another digest) are taken once three of them, simulated
     again here, give the same statistics; a row the bank got wrong, or another seed's draws, are
-    refused, and nothing is written."""
+    refused, and nothing is written. Every line taken or simulated is fsynced as it is written."""
+    import os
+
     from beetle_sim.executor import Executor
+
+    synced = []
+    monkeypatch.setattr(cb.os, "fsync", lambda fd: synced.append(os.fstat(fd).st_size))
 
     source, out = tmp_path / "old", tmp_path / "new"
     source.mkdir()
     out.mkdir()
     with Executor(1) as ex:
         rows = cb.run_bank(source, 4, 0, 1, ex)
+        assert len(synced) == 4 and synced == sorted(set(synced))  # one line each, growing the file
         old = [{**r, "config_digest": "another-source"} for r in rows]  # as a bank of another commit reads
         (source / "bank.jsonl").write_text("".join(jsonio.dumps(r) + "\n" for r in old))
         with pytest.raises(ValueError, match="draw 0 was simulated under another configuration"):
@@ -274,6 +283,7 @@ def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path):
         (source / "bank.jsonl").write_text("".join(jsonio.dumps(r) + "\n" for r in old))
         adopted = cb.adopt_bank(source, out, 4, 0, 1, ex, cb.CALIBRATED)
         assert adopted["rows"] == 4 and adopted["replayed"] == [0, 2, 3]
+        assert len(synced) == 8 and synced[-1] == (out / "bank.jsonl").stat().st_size
         assert cb.adopt_bank(source, out, 4, 0, 1, ex, cb.CALIBRATED)["rows"] == 0  # taken once
     bank = cb.run_bank(out, 4, 0, 1, ex=None)  # resumes under this simulator: nothing to simulate
     assert [r["stats"] for r in bank] == [r["stats"] for r in cb.read_bank(source / "bank.jsonl")]
