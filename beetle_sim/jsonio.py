@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -32,3 +33,12 @@ def dumps(value: Any, **kwargs) -> str:
     """``json.dumps`` of ``plain(value)``, refusing anything still not JSON (other types: ``str``)."""
     kwargs.setdefault("default", str)
     return json.dumps(plain(value), allow_nan=False, **kwargs)
+
+
+def append_line(f, value: Any) -> None:
+    """``value`` appended to the open file ``f`` as one JSON line, flushed and fsynced: a
+    process killed after this returns loses nothing it wrote (the sweep's records, the
+    calibration's bank)."""
+    f.write(dumps(value) + "\n")
+    f.flush()
+    os.fsync(f.fileno())

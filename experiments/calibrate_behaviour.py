@@ -27,7 +27,6 @@ import argparse
 import csv
 import json
 import math
-import os
 import time
 import warnings
 from pathlib import Path
@@ -187,14 +186,6 @@ def prior_draws(seed: int, count: int, params: tuple[str, ...] = CALIBRATED) -> 
     return out
 
 
-def append_row(f, row: dict) -> None:
-    """One bank line appended, flushed and fsynced (as the sweep's records are): a driver
-    killed after it loses nothing it was told."""
-    f.write(jsonio.dumps(row) + "\n")
-    f.flush()
-    os.fsync(f.fileno())
-
-
 def read_bank(path: Path) -> list[dict]:
     if not path.is_file():
         return []
@@ -233,7 +224,7 @@ def run_bank(
     todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws, params)) if i not in have]
     with path.open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
-            append_row(f, row)
+            jsonio.append_line(f, row)
             done.append(row)
             if progress:
                 progress()
@@ -287,7 +278,7 @@ def adopt_bank(source: Path, out: Path, draws: int, seed: int, beetles: int, ex,
     with (out / "bank.jsonl").open("a") as f:
         for row in new:
             digest = draw_config(row["theta"], row["index"], beetles).digest()
-            append_row(f, {**row, "config_digest": digest, "adopted_from": row["config_digest"]})
+            jsonio.append_line(f, {**row, "config_digest": digest, "adopted_from": row["config_digest"]})
     return {"source": str(path), "rows": len(new), "replayed": picks}
 
 
@@ -477,7 +468,7 @@ def run_round(
     with (out / "bank.jsonl").open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
             row["round"] = r
-            append_row(f, row)
+            jsonio.append_line(f, row)
             rows.append(row)
             if progress:
                 progress()
@@ -491,6 +482,13 @@ def write_posterior(samples: np.ndarray, path: Path, params: tuple[str, ...]) ->
         writer = csv.writer(f)
         writer.writerow(params)
         writer.writerows([repr(float(v)) for v in row] for row in samples)
+
+
+def read_posterior(path: Path) -> tuple[tuple[str, ...], np.ndarray]:
+    """``write_posterior``'s file back: the parameters and the draws (draws, params)."""
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    return tuple(rows[0]), np.array(rows[1:], dtype=float)
 
 
 def point(samples: np.ndarray, params: tuple[str, ...]) -> dict:

@@ -243,10 +243,7 @@ def _run_sweep(config: SweepConfig, out: Path, executor: Executor, progress) -> 
                 b = record["beetle"]
                 if b not in files:
                     files[b] = stack.enter_context(record_file(out, b).open("a"))
-                f = files[b]
-                f.write(jsonio.dumps(record) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
+                jsonio.append_line(files[b], record)
                 finished.add(key)
                 if progress is not None:
                     progress(1)

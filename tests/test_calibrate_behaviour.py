@@ -261,7 +261,7 @@ def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path, monkeyp
     from beetle_sim.executor import Executor
 
     synced = []
-    monkeypatch.setattr(cb.os, "fsync", lambda fd: synced.append(os.fstat(fd).st_size))
+    monkeypatch.setattr(os, "fsync", lambda fd: synced.append(os.fstat(fd).st_size))
 
     source, out = tmp_path / "old", tmp_path / "new"
     source.mkdir()

@@ -26,6 +26,25 @@ import numpy as np
 GROUPS = {"Table S1": "s1/", "Table S2": "s2/", "exclusions": "exclusions/", "Fig. S5A": "s5a/"}
 
 
+def spread(bank: Path, names: list[str]) -> np.ndarray:
+    """Each target's spread over a bank's draws (IQR / 1.349), the distance's scale."""
+    from beetle_sim.experiments import calibrate_behaviour as cb
+
+    rows = cb.read_bank(bank / "bank.jsonl")
+    if not rows:
+        raise SystemExit(f"{bank / 'bank.jsonl'} has no draws")
+    _, simulated = cb.bank_matrices(rows, names)
+    q75, q25 = np.nanpercentile(simulated, [75, 25], axis=0)
+    return np.maximum((q75 - q25) / 1.349, 1e-9)
+
+
+def distance(stats: dict, names: list[str], paper: np.ndarray, scale: np.ndarray) -> dict[str, float]:
+    """A run's statistics' distance to the paper's values: by group (``GROUPS``) and in all."""
+    z2 = ((np.array([stats.get(n, np.nan) for n in names]) - paper) / scale) ** 2
+    parts = {g: float(np.nansum(z2[[n.startswith(p) for n in names]])) for g, p in GROUPS.items()}
+    return {**parts, "all": float(np.nansum(z2))}
+
+
 def main() -> None:
     from beetle_sim.experiments import calibrate_behaviour as cb
     from beetle_sim.experiments.analysis import outcome_counts
@@ -41,12 +60,7 @@ def main() -> None:
     targets = cb.load_targets()
     names = [t["name"] for t in targets]
     paper = np.array([t["value"] for t in targets])
-    bank = cb.read_bank(args.bank / "bank.jsonl")
-    if not bank:
-        raise SystemExit(f"{args.bank / 'bank.jsonl'} has no draws")
-    _, simulated = cb.bank_matrices(bank, names)
-    q75, q25 = np.nanpercentile(simulated, [75, 25], axis=0)
-    scale = np.maximum((q75 - q25) / 1.349, 1e-9)
+    scale = spread(args.bank, names)
     cells = load_table_s1()
     if args.rows_of is not None:
         rows = cb.read_bank(args.rows_of / "bank.jsonl")
@@ -66,11 +80,10 @@ def main() -> None:
     for folder in args.sweeps:
         _, _, records = load_finished(folder)
         stats = cb.statistics(records)
-        z2 = ((np.array([stats.get(n, np.nan) for n in names]) - paper) / scale) ** 2
-        parts = {g: np.nansum(z2[[n.startswith(p) for n in names]]) for g, p in GROUPS.items()}
+        parts = distance(stats, names, paper, scale)
         timeouts = outcome_counts(records)["timeout"]
         print(
-            f"{folder}: distance {np.nansum(z2):.0f} ("
+            f"{folder}: distance {parts.pop('all'):.0f} ("
             + ", ".join(f"{g} {v:.1f}" for g, v in parts.items())
             + f"); Table S1 bins {cb.table_s1_bins(stats, cells)}/8; unilateral {stats['exclusions/unilateral']:.0f}; "
             f"time-outs {sum(timeouts.values())} ({timeouts['analysed']} analysed)"

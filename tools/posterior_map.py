@@ -15,7 +15,6 @@ median, MAP and the MAP's log density beside the median's, then the MAP as ``--s
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -43,9 +42,7 @@ def main() -> None:
         proposals[r], *_ = cb.train_posterior(earlier, targets, args.seed + r, None, proposals)
         rows += sorted((row for row in stored if cb.bank_round(row) == r), key=lambda row: row["index"])
     posterior, observed, low, high = cb.train_posterior(rows, targets, args.seed, None, proposals)
-    with (args.calibration / "posterior_samples.csv").open() as f:
-        table = list(csv.reader(f))
-    params, saved = tuple(table[0]), np.array(table[1:], dtype=float)
+    params, saved = cb.read_posterior(args.calibration / "posterior_samples.csv")
     again, _ = cb.sample_in_prior(posterior, observed, low, high, len(saved))
     if not np.allclose(again, saved, rtol=0, atol=1e-6):
         raise SystemExit(f"the network trained again does not give back {args.calibration}/posterior_samples.csv")

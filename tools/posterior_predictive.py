@@ -13,10 +13,7 @@ success interval and Table S1 together. Nothing is written.
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
-
-import numpy as np
 
 
 def main() -> None:
@@ -31,9 +28,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    with (args.calibration / "posterior_samples.csv").open() as f:
-        rows = list(csv.reader(f))
-    params, samples = tuple(rows[0]), np.array(rows[1:], dtype=float)
+    params, samples = cb.read_posterior(args.calibration / "posterior_samples.csv")
     targets = cb.load_targets()
     paper = {t["name"]: t["value"] for t in targets}
     cells = load_table_s1()

@@ -20,8 +20,10 @@ import numpy as np
 
 
 def main() -> None:
+    from declared_distance import distance, spread  # this folder's tool (run as a script)
+
     from beetle_sim.experiments import calibrate_behaviour as cb
-    from beetle_sim.experiments.analysis import outcome_counts
+    from beetle_sim.experiments.analysis import analysed, outcome_counts
     from beetle_sim.experiments.sweep import load_finished
     from beetle_sim.reference import load_table_s1
 
@@ -33,25 +35,22 @@ def main() -> None:
     targets = cb.load_targets()
     names = [t["name"] for t in targets]
     paper = np.array([t["value"] for t in targets])
-    _, simulated = cb.bank_matrices(cb.read_bank(args.bank / "bank.jsonl"), names)
-    q75, q25 = np.nanpercentile(simulated, [75, 25], axis=0)
-    scale = np.maximum((q75 - q25) / 1.349, 1e-9)
+    scale = spread(args.bank, names)
     cells = load_table_s1()
 
     def row(folder: Path) -> dict:
         _, _, records = load_finished(folder)
         stats = cb.statistics(records)
-        z2 = ((np.array([stats.get(n, np.nan) for n in names]) - paper) / scale) ** 2
-        analysed = [r for r in records if not r.get("excluded")]
+        d = distance(stats, names, paper, scale)
         return {
-            "success %": 100 * np.mean([r["outcome"] == "reached" for r in analysed]),
+            "success %": 100 * np.mean([r["outcome"] == "reached" for r in analysed(records)]),
             "unilateral": stats["exclusions/unilateral"],
             "analysed time-outs": outcome_counts(records)["timeout"]["analysed"],
             "Table S1 bins": cb.table_s1_bins(stats, cells),
             "Fig. S5A (points)": stats["s5a/failure_rise_points"],
             "speed t 2.0 (mm/s)": cb.mean_of({k: stats[k] for k in stats if k.startswith("s2/2/")}, "/linear_speed"),
-            "distance Table S2": np.nansum(z2[[n.startswith("s2/") for n in names]]),
-            "distance all": np.nansum(z2),
+            "distance Table S2": d["Table S2"],
+            "distance all": d["all"],
         }
 
     labels = ["(as set)", *sorted(p.name for p in (args.runs[0] / "vary").iterdir())]
