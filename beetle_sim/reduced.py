@@ -16,6 +16,8 @@ explicitly named extra backend, validated against the physics (``tests/test_redu
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 
 import numpy as np
@@ -54,6 +56,53 @@ def _wrap(angle):
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
+class _MotionLookup:
+    """A drive map's calibration grid as an interpolant, and the desired-motion table built on it."""
+
+    def __init__(self, drive_map: DriveMap):
+        grid = drive_map.meta.get("grid")
+        if not grid:
+            raise ValueError("the drive map has no calibration grid (regenerate it: beetle-sim calibrate)")
+        drive = np.asarray(grid["drive"], dtype=float)
+        motion = np.asarray(grid["motion"], dtype=float)
+        drive = np.concatenate([drive, drive * [1.0, -1.0]])  # the body is mirror-symmetric
+        motion = np.concatenate([motion, motion * [1.0, -1.0]])
+        self._linear = LinearNDInterpolator(drive, motion)
+        self._nearest = NearestNDInterpolator(drive, motion)
+        speed, yaw = np.meshgrid(MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S, indexing="ij")
+        forward, turn = drive_map(speed.ravel(), yaw.ravel())
+        self.table = self.steady_motion(forward, turn).reshape(*speed.shape, 2)
+        self.table.flags.writeable = False
+        t = self.table  # each cell's four corners per motion component, (4, 2, cells): flat gathers
+        corners = np.stack([t[:-1, :-1], t[:-1, 1:], t[1:, :-1], t[1:, 1:]])  # (4, S-1, W-1, 2)
+        self.corners = np.ascontiguousarray(np.moveaxis(corners, -1, 1).reshape(4, 2, -1))
+        self.corners.flags.writeable = False
+
+    def steady_motion(self, forward, turn) -> np.ndarray:
+        f, t = project_to_diamond(np.asarray(forward, dtype=float), np.asarray(turn, dtype=float))
+        points = np.stack([f, t], axis=-1)
+        out = self._linear(points)
+        missing = np.isnan(out[..., 0])
+        if np.any(missing):  # rounding just outside the hull's edge
+            out[missing] = self._nearest(points[missing])
+        return out
+
+
+_LOOKUPS: dict[str, _MotionLookup] = {}
+
+
+def _motion_lookup(drive_map: DriveMap) -> _MotionLookup:
+    """The lookup of a drive map, built once per process (0.3 s; every batch of trials, every
+    bank draw and every reduced env builds a body). Keyed by the map's content, so a map edited
+    or loaded from another file gets its own."""
+    key = hashlib.sha256(json.dumps(drive_map.to_json(), sort_keys=True).encode()).hexdigest()
+    if key not in _LOOKUPS:
+        if len(_LOOKUPS) >= 8:
+            _LOOKUPS.pop(next(iter(_LOOKUPS)))
+        _LOOKUPS[key] = _MotionLookup(drive_map)
+    return _LOOKUPS[key]
+
+
 class ReducedBody:
     """K planar unicycles driven through the calibrated desired-motion -> motion table."""
 
@@ -68,24 +117,12 @@ class ReducedBody:
         num_bodies: int = 1,
         yaw_onset_tau_s: float = YAW_ONSET_TAU_S,
     ):
-        grid = drive_map.meta.get("grid")
-        if not grid:
-            raise ValueError("the drive map has no calibration grid (regenerate it: beetle-sim calibrate)")
         self.num_bodies = check_count("num_bodies", num_bodies, 1, 10_000_000)
         self.drive_map = drive_map
-        drive = np.asarray(grid["drive"], dtype=float)
-        motion = np.asarray(grid["motion"], dtype=float)
-        drive = np.concatenate([drive, drive * [1.0, -1.0]])  # the body is mirror-symmetric
-        motion = np.concatenate([motion, motion * [1.0, -1.0]])
-        self._linear = LinearNDInterpolator(drive, motion)
-        self._nearest = NearestNDInterpolator(drive, motion)
-        speed, yaw = np.meshgrid(MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S, indexing="ij")
-        forward, turn = drive_map(speed.ravel(), yaw.ravel())
-        self.table = self.steady_motion(forward, turn).reshape(*speed.shape, 2)
-        t = self.table  # each cell's four corners per motion component, (4, 2, cells): flat gathers
-        corners = np.stack([t[:-1, :-1], t[:-1, 1:], t[1:, :-1], t[1:, 1:]])  # (4, S-1, W-1, 2)
-        self._corners = np.ascontiguousarray(np.moveaxis(corners, -1, 1).reshape(4, 2, -1))
-        self._cells_per_speed = t.shape[1] - 1
+        self._lookup = _motion_lookup(drive_map)
+        self.table = self._lookup.table
+        self._corners = self._lookup.corners
+        self._cells_per_speed = self.table.shape[1] - 1
         self.dt = float(dt)
         self._keep = math.exp(-(gait or GaitParams()).amplitude_rate * self.dt)
         self.yaw_onset_tau_s = check_range("yaw_onset_tau_s", yaw_onset_tau_s, 0.0, 1.0)
@@ -109,13 +146,7 @@ class ReducedBody:
 
     def steady_motion(self, forward, turn) -> np.ndarray:
         """(n, 2) steady speed (mm/s) and yaw rate (deg/s) the physics reached at these drives."""
-        f, t = project_to_diamond(np.asarray(forward, dtype=float), np.asarray(turn, dtype=float))
-        points = np.stack([f, t], axis=-1)
-        out = self._linear(points)
-        missing = np.isnan(out[..., 0])
-        if np.any(missing):  # rounding just outside the hull's edge
-            out[missing] = self._nearest(points[missing])
-        return out
+        return self._lookup.steady_motion(forward, turn)
 
     def lookup(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> np.ndarray:
         """(2, ...) steady speed (mm/s) and yaw rate (deg/s) for desired speed and yaw arrays,

@@ -114,8 +114,11 @@ class Path:
         n = len(flat)
         everything = np.arange(len(self._seg))
         if n * len(self._seg) <= BRUTE_FORCE_PAIRS:  # a few points: all segments at once, no tree
-            best_seg, best_t, best_d2 = self._nearest(flat, np.broadcast_to(everything, (n, len(everything))))
-            todo = np.arange(0)
+            t, d2 = self._measure(flat, everything[None, :])  # the same segments for every point
+            best_seg = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
+            rows = np.arange(n)
+            best_t, best_d2 = t[rows, best_seg], d2[rows, best_seg]
+            todo = rows[:0]
         else:
             best_seg, best_t, best_d2 = np.zeros(n, dtype=int), np.zeros(n), np.zeros(n)
             todo = np.arange(n)

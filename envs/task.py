@@ -560,8 +560,8 @@ class SinePathTask:
         for j, k in enumerate(rows):
             if self.record:
                 e = int(end[j])
-                self.true[k].append(np.c_[times[j, :e], true[j, :e]])
-                self.filtered[k].append(np.c_[times[j, :e], analysed[j, :e]])
+                self.true[k].append(np.column_stack((times[j, :e], true[j, :e])))
+                self.filtered[k].append(np.column_stack((times[j, :e], analysed[j, :e])))
             info = self._info(k, tuple(poses[j]), tuple(drives[j]), records[j], term_values[j], flags[j], lost[j])
             if self.done[k]:
                 info.update(self.episode_summary(k, OUTCOMES[outcome[j]]))

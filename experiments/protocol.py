@@ -294,13 +294,17 @@ class TrialBatch:
 
         for k in range(self.slots):
             start(k)
-        # Two halves of the slots in turn: one half's bodies step on the physics threads while
-        # this thread observes, rewards and decides for the other (each row's numbers are its
-        # own, so the split changes no result, only the waiting).
-        halves = [np.arange(h, self.slots, 2) for h in (0, 1)]
-        pending: list = [None, None]
+        # On the physics, two halves of the slots in turn: one half's bodies step on the physics
+        # threads while this thread observes, rewards and decides for the other. The reduced
+        # body computes its motion at once, so there every slot steps in one call: half the
+        # calls, each over twice the rows. Each row's numbers are its own, so the grouping
+        # changes no result beyond the last bit of the vectorised maths (tests/test_sweep.py),
+        # only the waiting.
+        groups = 2 if self.config.backend == "physics" else 1
+        members = [np.arange(h, self.slots, groups) for h in range(groups)]
+        pending: list = [None] * groups
         while True:
-            for h in (0, 1):
+            for h in range(groups):
                 if pending[h] is not None:
                     rows = pending[h].rows
                     new_obs, _, terminated, truncated, infos = self.task.finish_step(pending[h])
@@ -311,9 +315,9 @@ class TrialBatch:
                         sessions[k] = record["session_after"]
                         yield record
                         start(k)
-                rows = np.array([k for k in halves[h] if running[k] is not None], dtype=int)
+                rows = np.array([k for k in members[h] if running[k] is not None], dtype=int)
                 pending[h] = self.task.start_step(rows, self._act(controllers, obs, rows)) if len(rows) else None
-            if pending[0] is None and pending[1] is None:
+            if all(p is None for p in pending):
                 break
 
     def _act(self, controllers: list, obs: np.ndarray, rows: np.ndarray) -> list:

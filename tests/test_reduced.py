@@ -134,3 +134,23 @@ def test_validation_runs_the_beetles_its_set_names_and_says_so():
     text = validation_md([], {}, "prior", {"yaw_rate_scale": 2.0})
     assert "profile `prior` with yaw_rate_scale=2" in text
     assert "`beetle-sim validate-reduced --profile prior --set yaw_rate_scale=2`" in text
+
+
+def test_the_motion_table_is_built_once_per_drive_map_and_follows_its_content():
+    """Bodies on one drive map share its table (built once per process); a map whose weights
+    differ gets a table of its own, the one a first build of that map gives."""
+    from dataclasses import replace
+
+    from beetle_sim.drive_map import load_drive_map
+    from beetle_sim.reduced import _LOOKUPS, ReducedBody
+
+    drive_map = load_drive_map()
+    first, second = ReducedBody(drive_map), ReducedBody(load_drive_map(), num_bodies=3)
+    assert second.table is first.table and not first.table.flags.writeable
+    weights = (drive_map.weights[0] * 1.1, *drive_map.weights[1:])
+    edited = ReducedBody(replace(drive_map, weights=weights))
+    assert not np.array_equal(edited.table, first.table)
+    _LOOKUPS.clear()  # the edited map's table built afresh equals the cached one
+    np.testing.assert_array_equal(ReducedBody(replace(drive_map, weights=weights)).table, edited.table)
+    with pytest.raises(ValueError, match="no calibration grid"):
+        ReducedBody(replace(drive_map, meta={}))
