@@ -37,6 +37,11 @@ MAX_RETRIES = 3
 EMBEDDED_SYSTEM_CONFIG = {
     # Ray lowers its workers' priority (niceness 15) by default; here they are the work.
     "worker_niceness": 0,
+    # Ray ends a worker idle for 1 s past its soft limit (e.g. the one left over while a unit
+    # holds both CPUs), and the next batch of units then waits for a new one to start and import
+    # beetle-sim and MuJoCo (~3 s): the bench's batches, a --vary sweep's variants, a bank's
+    # rounds. The workers are kept until the instance shuts down instead (tests/test_executor.py).
+    "idle_worker_killing_time_threshold_ms": 3_600_000,
 }
 """The embedded local instance's settings (a joined cluster keeps its own)."""
 

@@ -77,3 +77,25 @@ def test_the_fingerprint_and_a_runs_digest_cover_the_source(tmp_path, monkeypatc
     monkeypatch.setattr("beetle_sim.experiments.protocol.source_sha256", lambda: edited)
     assert config.digest() != digest
     assert fingerprint()["source_sha256"] == edited != print_["source_sha256"]
+
+
+def _worker_pid(seconds: float) -> int:
+    """A unit: this worker's pid, after ``seconds`` of work."""
+    import os
+    import time
+
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def test_the_embedded_workers_serve_every_unit_of_a_command_without_restarting():
+    """Batches of units one after another, as the bench and a --vary sweep run them (one unit on
+    both CPUs, then two on one each): every unit runs in a worker already started, not in a new
+    process that imports beetle-sim and MuJoCo again (~3 s). With Ray's default, the worker left
+    idle while a unit holds both CPUs is ended after 1 s and the next batch starts a new one."""
+    with Executor(2) as ex:
+        started = {pid for _, pid in ex.stream(_worker_pid, [0.5, 0.5])}
+        for _ in range(2):
+            list(ex.stream(_worker_pid, [1.5], cpus=2))
+            assert {pid for _, pid in ex.stream(_worker_pid, [0.5, 0.5])} == started
+    assert len(started) == 2
