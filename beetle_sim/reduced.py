@@ -16,7 +16,7 @@ explicitly named extra backend, validated against the physics (``tests/test_redu
 
 from __future__ import annotations
 
-import hashlib
+import functools
 import json
 import math
 
@@ -88,19 +88,16 @@ class _MotionLookup:
         return out
 
 
-_LOOKUPS: dict[str, _MotionLookup] = {}
-
-
 def _motion_lookup(drive_map: DriveMap) -> _MotionLookup:
     """The lookup of a drive map, built once per process (0.3 s; every batch of trials, every
     bank draw and every reduced env builds a body). Keyed by the map's content, so a map edited
     or loaded from another file gets its own."""
-    key = hashlib.sha256(json.dumps(drive_map.to_json(), sort_keys=True).encode()).hexdigest()
-    if key not in _LOOKUPS:
-        if len(_LOOKUPS) >= 8:
-            _LOOKUPS.pop(next(iter(_LOOKUPS)))
-        _LOOKUPS[key] = _MotionLookup(drive_map)
-    return _LOOKUPS[key]
+    return _lookup_of(json.dumps(drive_map.to_json(), sort_keys=True))
+
+
+@functools.lru_cache(maxsize=8)
+def _lookup_of(drive_map_json: str) -> _MotionLookup:
+    return _MotionLookup(DriveMap.from_json(json.loads(drive_map_json)))
 
 
 class ReducedBody:

@@ -114,11 +114,8 @@ class Path:
         n = len(flat)
         everything = np.arange(len(self._seg))
         if n * len(self._seg) <= BRUTE_FORCE_PAIRS:  # a few points: all segments at once, no tree
-            t, d2 = self._measure(flat, everything[None, :])  # the same segments for every point
-            best_seg = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
-            rows = np.arange(n)
-            best_t, best_d2 = t[rows, best_seg], d2[rows, best_seg]
-            todo = rows[:0]
+            best_seg, best_t, best_d2 = self._nearest(flat, everything[None, :])  # the same ones for all
+            todo = np.arange(0)
         else:
             best_seg, best_t, best_d2 = np.zeros(n, dtype=int), np.zeros(n), np.zeros(n)
             todo = np.arange(n)
@@ -147,11 +144,12 @@ class Path:
         return arc.reshape(shape), lateral.reshape(shape), heading.reshape(shape)
 
     def _nearest(self, points: np.ndarray, segs: np.ndarray):
-        """The nearest of candidate segments (n, c; ascending) of each point: (segment, t, d²)."""
+        """The nearest of candidate segments (n, c, or 1, c for the same ones for all; ascending)
+        of each point: (segment, t, d²)."""
         t, d2 = self._measure(points, segs)
         best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
         rows = np.arange(len(points))
-        return segs[rows, best], t[rows, best], d2[rows, best]
+        return np.broadcast_to(segs, d2.shape)[rows, best], t[rows, best], d2[rows, best]
 
     def _measure(self, points: np.ndarray, segs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each point (n) against its candidate segments (n, c, or 1, c for the same ones for

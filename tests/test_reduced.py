@@ -142,7 +142,7 @@ def test_the_motion_table_is_built_once_per_drive_map_and_follows_its_content():
     from dataclasses import replace
 
     from beetle_sim.drive_map import load_drive_map
-    from beetle_sim.reduced import _LOOKUPS, ReducedBody
+    from beetle_sim.reduced import ReducedBody, _lookup_of
 
     drive_map = load_drive_map()
     first, second = ReducedBody(drive_map), ReducedBody(load_drive_map(), num_bodies=3)
@@ -150,7 +150,7 @@ def test_the_motion_table_is_built_once_per_drive_map_and_follows_its_content():
     weights = (drive_map.weights[0] * 1.1, *drive_map.weights[1:])
     edited = ReducedBody(replace(drive_map, weights=weights))
     assert not np.array_equal(edited.table, first.table)
-    _LOOKUPS.clear()  # the edited map's table built afresh equals the cached one
+    _lookup_of.cache_clear()  # the edited map's table built afresh equals the cached one
     np.testing.assert_array_equal(ReducedBody(replace(drive_map, weights=weights)).table, edited.table)
     with pytest.raises(ValueError, match="no calibration grid"):
         ReducedBody(replace(drive_map, meta={}))

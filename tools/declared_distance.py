@@ -38,6 +38,16 @@ def spread(bank: Path, names: list[str]) -> np.ndarray:
     return np.maximum((q75 - q25) / 1.349, 1e-9)
 
 
+def reference(bank: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """The declared targets' names, the paper's values and ``bank``'s spread of each: what
+    ``distance`` measures against."""
+    from beetle_sim.experiments import calibrate_behaviour as cb
+
+    targets = cb.load_targets()
+    names = [t["name"] for t in targets]
+    return names, np.array([t["value"] for t in targets]), spread(bank, names)
+
+
 def distance(stats: dict, names: list[str], paper: np.ndarray, scale: np.ndarray) -> dict[str, float]:
     """A run's statistics' distance to the paper's values: by group (``GROUPS``) and in all."""
     z2 = ((np.array([stats.get(n, np.nan) for n in names]) - paper) / scale) ** 2
@@ -57,10 +67,7 @@ def main() -> None:
     parser.add_argument("--rows-of", type=Path, default=None, help="a calibrate-behaviour --out folder to score")
     args = parser.parse_args()
 
-    targets = cb.load_targets()
-    names = [t["name"] for t in targets]
-    paper = np.array([t["value"] for t in targets])
-    scale = spread(args.bank, names)
+    names, paper, scale = reference(args.bank)
     cells = load_table_s1()
     if args.rows_of is not None:
         rows = cb.read_bank(args.rows_of / "bank.jsonl")

@@ -20,7 +20,7 @@ import numpy as np
 
 
 def main() -> None:
-    from declared_distance import distance, spread  # this folder's tool (run as a script)
+    from declared_distance import distance, reference  # this folder's tool (run as a script)
 
     from beetle_sim.experiments import calibrate_behaviour as cb
     from beetle_sim.experiments.analysis import analysed, outcome_counts
@@ -32,10 +32,7 @@ def main() -> None:
     parser.add_argument("runs", type=Path, nargs="+", help="sweep --vary --out folders, one per seed")
     args = parser.parse_args()
 
-    targets = cb.load_targets()
-    names = [t["name"] for t in targets]
-    paper = np.array([t["value"] for t in targets])
-    scale = spread(args.bank, names)
+    names, paper, scale = reference(args.bank)
     cells = load_table_s1()
 
     def row(folder: Path) -> dict:
