@@ -144,7 +144,9 @@ class Executor:
 
                 linux = sys.platform.startswith("linux")
                 before = set(descendants(os.getpid())) if linux else set()
-                ray.init(num_cpus=self.workers, _system_config=EMBEDDED_SYSTEM_CONFIG, **options)
+                # address="local": a new instance of our own, even where `ray start` (or a
+                # test's Cluster) left /tmp/ray/ray_current_cluster, which address=None joins.
+                ray.init(address="local", num_cpus=self.workers, _system_config=EMBEDDED_SYSTEM_CONFIG, **options)
                 self._owns_ray = True
                 if linux:
                     # The kernel ends gcs_server and the raylet with us; Ray's agents below the

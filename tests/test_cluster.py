@@ -47,6 +47,10 @@ def one_process(tmp_path_factory):
     return (out / "table_s2.csv").read_text()
 
 
+def _pid_of(_unit) -> int:
+    return os.getpid()
+
+
 def _records(out) -> int:
     """Record lines written so far, every beetle's file together."""
     folder = out / "records"
@@ -113,3 +117,16 @@ def test_a_worker_with_another_beetle_sim_is_refused_naming_both(cluster, tmp_pa
         assert f"{who} beetle-sim {print_['version']} with source {source} and assets {assets}" in err
     assert len(err.splitlines()) == 1
     assert not (tmp_path / "sweep").exists()  # refused before anything was written
+
+
+def test_embedded_workers_start_their_own_instance_beside_a_running_cluster(cluster, monkeypatch):
+    """`ray start` (and this module's Cluster) record the cluster as the machine's latest, which a
+    bare ``ray.init()`` joins; ``--workers 2`` without ``--address`` must still run on an
+    instance of its own with two CPUs, not fail joining that one (Ray refuses ``num_cpus``
+    there) nor put its work on it."""
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    ray.shutdown()
+    with Executor(2) as ex:
+        assert ex.nodes() == [2]
+        assert ray.get_runtime_context().gcs_address != cluster.address
+        assert {item for _, item in ex.stream(_pid_of, [0, 1])} - {os.getpid()}  # ran on its workers
