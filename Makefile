@@ -32,8 +32,13 @@ demo: $(STAMP)
 	@echo "demo: demo/sweep/report.md (Table S2, findings, figures) and demo/trial.mp4."
 	@echo "next: make sweep (the paper's 19 beetles x 12 trials, ~2-4 min), beetle-sim --help, README.md"
 
+# The suite on TEST_WORKERS processes (pytest-xdist; default 2, this CI machine's cores): its
+# tests are mostly one core each, waiting on subprocesses or Ray in between. Tests that share an
+# expensive module fixture stay on one worker (--dist loadgroup, tests/conftest.py).
+# TEST_WORKERS=0 runs it in this one process.
+TEST_WORKERS ?= 2
 test: $(STAMP) lint
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadgroup
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -m slow

@@ -1,4 +1,12 @@
 import os
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # Under `pytest -n` (make test) each worker has about one core of its own: one BLAS, OpenMP
+    # and torch thread each, set before numpy and torch load. Two workers each spinning two torch
+    # threads made SB3's SAC test 8x slower than alone.
+    for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
+
 import signal
 import time
 from pathlib import Path
@@ -62,3 +70,16 @@ def pytest_sessionfinish(session, exitstatus):
             f"ERROR: the test suite left {len(left)} process(es) behind: {listing}", red=True
         )
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+SHARED_FIXTURES = ("cluster", "small_sweep", "tiny_default")
+"""Module fixtures that cost seconds to build (a two-node Ray cluster, a physics sweep): under
+``pytest -n`` (``make test``), the tests that use one run on one worker (``--dist loadgroup``),
+so it is built once, not once per worker."""
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        shared = [name for name in SHARED_FIXTURES if name in item.fixturenames]
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(f"{item.module.__name__}:{shared[0]}"))

@@ -104,10 +104,12 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
         assert any(n.startswith("s2/") for n in names) and "exclusions/unilateral" in names
 
 
-def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED, rounds=1):
+def _small_calibration(
+    tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED, rounds=1, cut_after=6
+):
     """The command on a tiny bank (and ``rounds`` - 1 later rounds of ten posterior draws);
-    then the bank cut as if interrupted after six draws and resumed (by the command again, or by
-    its bank and round steps alone), ending with the same lines."""
+    then the bank cut as if interrupted after ``cut_after`` draws and resumed (by the command
+    again, or by its bank and round steps alone), ending with the same lines."""
     from beetle_sim.executor import Executor
 
     monkeypatch.chdir(tmp_path)
@@ -126,15 +128,18 @@ def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True, para
     lines = (out / "loro_table_s2.csv").read_text().splitlines()
     assert lines[0].startswith("t_update_s,kp,success_rate_pct") and len(lines) == 10
     summary = json.loads((out / "summary.json").read_text())
-    (out / "bank.jsonl").write_text("\n".join(bank[:6]) + "\n")  # as if interrupted after six draws
+    (out / "bank.jsonl").write_text("\n".join(bank[:cut_after]) + "\n")  # as if interrupted there
     if resume_with_cli:
         assert main([*args, "--out", str(out)]) == 0
     else:
         with Executor(1) as ex:
-            rows = cb.run_bank(out, 10, 0, 1, ex, params=params)
-            assert len(rows) == 10
+            stored = cb.run_bank(out, 10, 0, 1, ex, params=params)  # the rows of every round kept
+            rows = [row for row in stored if cb.bank_round(row) == 1]
+            assert len(rows) == 10 and len(stored) == max(cut_after, 10)
             for r in range(2, rounds + 1):
-                drawn, _ = cb.run_round(out, r, rows, cb.load_targets(), 10, 0, 1, ex, max_epochs=3)
+                before = [row for row in stored if cb.bank_round(row) == r]
+                drawn, _ = cb.run_round(out, r, rows + before, cb.load_targets(), 10, 0, 1, ex, max_epochs=3)
+                assert len(drawn) == 10
                 rows += drawn
     assert (out / "bank.jsonl").read_text().splitlines() == bank
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal"]  # nothing (sbi's logs) in the working folder
@@ -143,13 +148,16 @@ def _small_calibration(tmp_path, monkeypatch, *extra, resume_with_cli=True, para
 
 def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     """The whole command on a tiny bank and a second round of posterior draws, its networks'
-    training capped, and both resumed (the slow test below trains the networks to sbi's stopping
-    rule, on the prior bank alone, and resumes with the command)."""
+    training capped, then resumed after the round's second draw: the round's two rows checked
+    against its saved draws and the other eight simulated again (a prior bank resumed mid-way:
+    the adoption test below; the slow test below trains the networks to sbi's stopping rule, on
+    the prior bank alone, and resumes it with the command)."""
     free = ("--free", "escape_speed_mm_s")  # one parameter more than the default set
     params = (*cb.CALIBRATED, "escape_speed_mm_s")
     summary = _small_calibration(
-        tmp_path, monkeypatch, "--max-epochs", "3", *free, resume_with_cli=False, params=params, rounds=2
-    )
+        tmp_path, monkeypatch, "--max-epochs", "3", *free, resume_with_cli=False, params=params, rounds=2,
+        cut_after=12,
+    )  # fmt: skip
     assert set(summary["posterior_median"]) == set(params)
     reach = summary["reachability"]
     out = tmp_path / "cal"
@@ -267,7 +275,9 @@ def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path, monkeyp
     source.mkdir()
     out.mkdir()
     with Executor(1) as ex:
-        rows = cb.run_bank(source, 4, 0, 1, ex)
+        first = cb.run_bank(source, 2, 0, 1, ex)
+        rows = cb.run_bank(source, 4, 0, 1, ex)  # the bank resumed: draws 2 and 3 simulated, 0 and 1 kept
+        assert [r["index"] for r in first] == [0, 1] and [r["index"] for r in rows] == [0, 1, 2, 3]
         assert len(synced) == 4 and synced == sorted(set(synced))  # one line each, growing the file
         old = [{**r, "config_digest": "another-source"} for r in rows]  # as a bank of another commit reads
         (source / "bank.jsonl").write_text("".join(jsonio.dumps(r) + "\n" for r in old))

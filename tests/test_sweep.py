@@ -147,9 +147,10 @@ def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path, small_sweep):
 
 def test_rerun_with_other_arguments_is_refused(tmp_path, capsys):
     out = tmp_path / "sweep"
-    main(["sweep", "--beetles", "1", "--trials", "1", "--workers", "1", "--out", str(out)])
+    args = ["sweep", "--beetles", "1", "--trials", "1", "--workers", "1", "--backend", "reduced"]
+    main([*args, "--out", str(out)])
     with pytest.raises(SystemExit):
-        main(["sweep", "--beetles", "1", "--trials", "1", "--workers", "1", "--seed", "5", "--out", str(out)])
+        main([*args, "--seed", "5", "--out", str(out)])
     assert "holds a sweep with other arguments" in capsys.readouterr().err
 
 
@@ -184,7 +185,19 @@ def test_sweep_writes_every_output(small_sweep):
 
 def test_sensitivity_run_tabulates_each_variant_and_marks_it(tmp_path, capsys):
     out = tmp_path / "sweep"
-    args = ["sweep", "--beetles", "2", "--trials", "2", "--workers", "1", "--population-seed", "3"]
+    args = [
+        "sweep",
+        "--beetles",
+        "2",
+        "--trials",
+        "2",
+        "--workers",
+        "1",
+        "--population-seed",
+        "3",
+        "--backend",
+        "reduced",
+    ]
     main([*args, "--vary", "wander_yaw_sd_deg_s=16", "--out", str(out), "--json"])
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert result["config"]["population_seed"] == 3
