@@ -91,9 +91,12 @@ def small_sweep(tmp_path_factory):
 
 
 def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, small_sweep):
+    """A sweep killed mid-run (SIGKILL, a torn last line) resumes to the table of a whole run.
+    In one process: a killed Ray sweep is the cluster's test (tests/test_cluster.py), Ctrl-C on
+    embedded Ray the next one."""
     whole, broken = small_sweep[0], tmp_path / "broken"
     proc = subprocess.Popen(
-        [*EXE, "sweep", *SMALL, "--workers", "2", "--out", str(broken)],
+        [*EXE, "sweep", *SMALL, "--workers", "1", "--out", str(broken)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -109,7 +112,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, small_sweep):
     # A kill can leave a torn last line: the resume drops it and reruns that trial.
     with record_file(broken, 0).open("a") as f:
         f.write('{"beetle": 0, "trial": 9')
-    _run(broken, "--workers", "2")
+    assert main(["sweep", *SMALL, "--workers", "1", "--out", str(broken)]) == 0
     assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
     lines = [json.loads(x) for b in (0, 1) for x in record_file(broken, b).read_text().splitlines()]
     assert [(r["beetle"], r["trial"]) for r in lines] == [(b, k) for b in (0, 1) for k in range(3)]
