@@ -4,6 +4,7 @@ import collections
 import contextlib
 import io
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -148,12 +149,10 @@ def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path, small_sweep):
     assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
 
 
-def test_rerun_with_other_arguments_is_refused(tmp_path, capsys):
-    out = tmp_path / "sweep"
-    args = ["sweep", "--beetles", "1", "--trials", "1", "--workers", "1", "--backend", "reduced"]
-    main([*args, "--out", str(out)])
+def test_rerun_with_other_arguments_is_refused(tmp_path, tiny_default, capsys):
+    out = _finished_tiny(tiny_default, tmp_path)
     with pytest.raises(SystemExit):
-        main([*args, "--seed", "5", "--out", str(out)])
+        main([*TINY, "--seed", "5", "--out", str(out)])
     assert "holds a sweep with other arguments" in capsys.readouterr().err
 
 
@@ -333,9 +332,8 @@ def _refusal(capsys, argv) -> str:
     return capsys.readouterr().err
 
 
-def test_a_duplicated_record_line_is_refused_by_file_and_line(tmp_path, capsys):
-    out = tmp_path / "sweep"
-    main([*TINY, "--out", str(out)])
+def test_a_duplicated_record_line_is_refused_by_file_and_line(tmp_path, tiny_default, capsys):
+    out = _finished_tiny(tiny_default, tmp_path)
     path = record_file(out, 0)
     first = path.read_text().splitlines()[0]
     path.write_text(first + "\n" + path.read_text())  # trial 0 twice: the table would count it twice
@@ -343,28 +341,25 @@ def test_a_duplicated_record_line_is_refused_by_file_and_line(tmp_path, capsys):
     assert f"{path}:2" in err and "duplicated or misplaced" in err
 
 
-def test_records_of_another_configuration_are_refused_without_the_metadata(tmp_path, capsys):
-    out = tmp_path / "sweep"
-    main([*TINY, "--out", str(out)])
+def test_records_of_another_configuration_are_refused_without_the_metadata(tmp_path, tiny_default, capsys):
+    out = _finished_tiny(tiny_default, tmp_path)
     (out / "sweep.json").unlink()
     err = _refusal(capsys, [*TINY, "--seed", "5", "--out", str(out)])
     assert f"{record_file(out, 0)}:1" in err and "another configuration" in err
 
 
-def test_records_written_under_other_model_files_are_refused(tmp_path, capsys, monkeypatch):
+def test_records_written_under_other_model_files_are_refused(tmp_path, tiny_default, capsys, monkeypatch):
     from beetle_sim.experiments import protocol
 
-    out = tmp_path / "sweep"
-    main([*TINY, "--out", str(out)])
+    out = _finished_tiny(tiny_default, tmp_path)
     (out / "sweep.json").unlink()  # the records alone must say it: the response was refitted since
     monkeypatch.setattr(protocol, "simulation_files_sha256", lambda: "0" * 64)
     err = _refusal(capsys, [*TINY, "--out", str(out)])
     assert f"{record_file(out, 0)}:1" in err and "profile or set of model files" in err
 
 
-def test_a_bad_line_mid_file_is_refused_not_dropped_with_what_follows(tmp_path, capsys):
-    out = tmp_path / "sweep"
-    main([*TINY, "--out", str(out)])
+def test_a_bad_line_mid_file_is_refused_not_dropped_with_what_follows(tmp_path, tiny_default, capsys):
+    out = _finished_tiny(tiny_default, tmp_path)
     path = record_file(out, 0)
     lines = path.read_text().splitlines()
     path.write_text(lines[0][:-5] + "\n" + lines[1] + "\n")
@@ -440,6 +435,11 @@ def tiny_default(tmp_path_factory):
     out = tmp_path_factory.mktemp("tiny") / "default"
     main([*TINY, "--out", str(out)])
     return out
+
+
+def _finished_tiny(tiny_default, tmp_path):
+    """A copy of the finished tiny sweep's folder, for a test to damage and rerun."""
+    return shutil.copytree(tiny_default, tmp_path / "sweep")
 
 
 def _tiny_with(tmp_path, *flags) -> tuple[dict, str]:
