@@ -74,12 +74,6 @@ def test_tracking_error_is_area_over_length():
     assert path.area_between(offset) / path.length_mm == pytest.approx(7.0)
 
 
-def _run(out, *extra):
-    return subprocess.run(
-        [*EXE, "sweep", *SMALL, "--out", str(out), *extra], capture_output=True, text=True, check=True
-    )
-
-
 @pytest.fixture(scope="module")
 def small_sweep(tmp_path_factory):
     """The SMALL sweep run whole, in this process (``--workers 1``), with its ``--json`` result:
@@ -145,7 +139,7 @@ def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path, small_sweep):
     while time.time() < deadline and any(_alive(pid) for pid in below):
         time.sleep(0.1)
     assert not [cmd for pid, cmd in below.items() if _alive(pid)]
-    _run(broken, "--workers", "1")  # resumed in one process: the table does not depend on the workers
+    assert main(["sweep", *SMALL, "--workers", "1", "--out", str(broken)]) == 0  # resumed here, in one process
     assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
 
 
