@@ -148,15 +148,15 @@ def _small_calibration(
 
 def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     """The whole command on a tiny bank and a second round of posterior draws, its networks'
-    training capped, then resumed after the round's second draw: the round's two rows checked
-    against its saved draws and the other eight simulated again (a prior bank resumed mid-way:
+    training capped, then resumed after the round's eighth draw: the round's eight rows checked
+    against its saved draws and the other two simulated again (a prior bank resumed mid-way:
     the adoption test below; the slow test below trains the networks to sbi's stopping rule, on
     the prior bank alone, and resumes it with the command)."""
     free = ("--free", "escape_speed_mm_s")  # one parameter more than the default set
     params = (*cb.CALIBRATED, "escape_speed_mm_s")
     summary = _small_calibration(
         tmp_path, monkeypatch, "--max-epochs", "3", *free, resume_with_cli=False, params=params, rounds=2,
-        cut_after=12,
+        cut_after=18,
     )  # fmt: skip
     assert set(summary["posterior_median"]) == set(params)
     reach = summary["reachability"]
