@@ -154,10 +154,8 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     the prior bank alone, and resumes it with the command)."""
     free = ("--free", "escape_speed_mm_s")  # one parameter more than the default set
     params = (*cb.CALIBRATED, "escape_speed_mm_s")
-    summary = _small_calibration(
-        tmp_path, monkeypatch, "--max-epochs", "3", *free, resume_with_cli=False, params=params, rounds=2,
-        cut_after=18,
-    )  # fmt: skip
+    options = {"resume_with_cli": False, "params": params, "rounds": 2, "cut_after": 18}
+    summary = _small_calibration(tmp_path, monkeypatch, "--max-epochs", "3", *free, **options)
     assert set(summary["posterior_median"]) == set(params)
     reach = summary["reachability"]
     out = tmp_path / "cal"
