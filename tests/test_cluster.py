@@ -17,6 +17,7 @@ from beetle_sim.executor import Executor
 from beetle_sim.experiments.cli import main
 from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.sweep import run_sweep
+from tests.test_executor import _worker_pid
 
 SMALL = ["--beetles", "6", "--trials", "3", "--backend", "reduced"]
 CONFIG = SweepConfig(beetles=6, trials=3, backend="reduced")
@@ -45,10 +46,6 @@ def one_process(tmp_path_factory):
     out = tmp_path_factory.mktemp("one") / "sweep"
     main(["sweep", *SMALL, "--workers", "1", "--out", str(out)])
     return (out / "table_s2.csv").read_text()
-
-
-def _pid_of(_unit) -> int:
-    return os.getpid()
 
 
 def _records(out) -> int:
@@ -129,4 +126,4 @@ def test_embedded_workers_start_their_own_instance_beside_a_running_cluster(clus
     with Executor(2) as ex:
         assert ex.nodes() == [2]
         assert ray.get_runtime_context().gcs_address != cluster.address
-        assert {item for _, item in ex.stream(_pid_of, [0, 1])} - {os.getpid()}  # ran on its workers
+        assert {item for _, item in ex.stream(_worker_pid, [0.0, 0.0])} - {os.getpid()}  # ran on its workers

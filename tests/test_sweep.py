@@ -74,6 +74,11 @@ def test_tracking_error_is_area_over_length():
     assert path.area_between(offset) / path.length_mm == pytest.approx(7.0)
 
 
+def _sweep_here(out) -> None:
+    """The SMALL sweep into ``out`` in this process (``--workers 1``): run, or resumed."""
+    assert main(["sweep", *SMALL, "--workers", "1", "--out", str(out)]) == 0
+
+
 @pytest.fixture(scope="module")
 def small_sweep(tmp_path_factory):
     """The SMALL sweep run whole, in this process (``--workers 1``), with its ``--json`` result:
@@ -107,7 +112,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, small_sweep):
     # A kill can leave a torn last line: the resume drops it and reruns that trial.
     with record_file(broken, 0).open("a") as f:
         f.write('{"beetle": 0, "trial": 9')
-    assert main(["sweep", *SMALL, "--workers", "1", "--out", str(broken)]) == 0
+    _sweep_here(broken)
     assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
     lines = [json.loads(x) for b in (0, 1) for x in record_file(broken, b).read_text().splitlines()]
     assert [(r["beetle"], r["trial"]) for r in lines] == [(b, k) for b in (0, 1) for k in range(3)]
@@ -139,7 +144,7 @@ def test_ctrl_c_stops_a_ray_sweep_cleanly_and_it_resumes(tmp_path, small_sweep):
     while time.time() < deadline and any(_alive(pid) for pid in below):
         time.sleep(0.1)
     assert not [cmd for pid, cmd in below.items() if _alive(pid)]
-    assert main(["sweep", *SMALL, "--workers", "1", "--out", str(broken)]) == 0  # resumed here, in one process
+    _sweep_here(broken)  # resumed in this process: the table does not depend on the workers
     assert (broken / "table_s2.csv").read_text() == (whole / "table_s2.csv").read_text()
 
 
@@ -181,19 +186,8 @@ def test_sweep_writes_every_output(small_sweep):
 
 def test_sensitivity_run_tabulates_each_variant_and_marks_it(tmp_path, capsys):
     out = tmp_path / "sweep"
-    args = [
-        "sweep",
-        "--beetles",
-        "2",
-        "--trials",
-        "2",
-        "--workers",
-        "1",
-        "--population-seed",
-        "3",
-        "--backend",
-        "reduced",
-    ]
+    args = ["sweep", "--beetles", "2", "--trials", "2", "--workers", "1", "--backend", "reduced"]
+    args += ["--population-seed", "3"]
     main([*args, "--vary", "wander_yaw_sd_deg_s=16", "--out", str(out), "--json"])
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert result["config"]["population_seed"] == 3
