@@ -26,10 +26,15 @@ class Controller(Protocol):
 
 def pose_from_observation(observation: np.ndarray) -> tuple[float, float, float]:
     """Filtered position (mm) and heading (rad) from an observation (undoing its scaling)."""
-    values = np.asarray(observation, dtype=float) * _SCALE
-    x, y = values[OBS_INDEX["x"]], values[OBS_INDEX["y"]]
-    heading = float(np.arctan2(values[OBS_INDEX["sin_heading"]], values[OBS_INDEX["cos_heading"]]))
-    return float(x), float(y), heading
+    x, y, heading = poses_from_observations(np.asarray(observation)[None, :])
+    return float(x[0]), float(y[0]), float(heading[0])
+
+
+def poses_from_observations(observations: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``pose_from_observation`` of each row of ``observations`` (n, obs): x, y, heading (n)."""
+    values = np.asarray(observations, dtype=float) * _SCALE
+    heading = np.arctan2(values[:, OBS_INDEX["sin_heading"]], values[:, OBS_INDEX["cos_heading"]])
+    return values[:, OBS_INDEX["x"]], values[:, OBS_INDEX["y"]], heading
 
 
 def antenna_action(turn_left: bool, frequency_hz: float) -> np.ndarray:

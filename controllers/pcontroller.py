@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from beetle_sim.controllers.base import ELYTRA_ACTION, antenna_action, pose_from_observation
+from beetle_sim.controllers.base import ELYTRA_ACTION, antenna_action, poses_from_observations
 from beetle_sim.envs.path import Path
 from beetle_sim.envs.task import LOOKAHEAD_MM
 from beetle_sim.validation import check_range
@@ -31,16 +31,26 @@ STEER_THRESHOLD_DEG = 25.0
 def carrot(path: Path, xy_mm, radius_mm: float) -> tuple[np.ndarray, float]:
     """The target: where a circle of ``radius_mm`` centred at the projection of ``xy_mm`` onto
     the path meets the path ahead of it (the destination if the circle reaches past it)."""
-    arc, _, _ = path.project(np.asarray(xy_mm, dtype=float))
+    arc, _, _ = path.project(np.asarray(xy_mm, dtype=float).reshape(1, 2))
+    targets, target_arcs = carrots(path, arc, radius_mm)
+    return targets[0], float(target_arcs[0])
+
+
+def carrots(path: Path, arc_mm: np.ndarray, radius_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """``carrot`` of the points whose projections onto ``path`` lie at arc lengths ``arc_mm``
+    (n): targets (n, 2) and their arc lengths (n), each row's numbers those of its own call."""
+    arc = np.asarray(arc_mm, dtype=float)
     centre = path.point_at(arc)
     # Arc lengths ahead, finely enough to place the crossing within ~0.5 mm.
-    ahead = float(arc) + np.arange(0.0, min(4 * radius_mm, path.length_mm) + 0.5, 0.5)
+    ahead = arc[:, None] + np.arange(0.0, min(4 * radius_mm, path.length_mm) + 0.5, 0.5)[None, :]
     points = path.point_at(ahead)
-    outside = np.flatnonzero(np.hypot(points[:, 0] - centre[0], points[:, 1] - centre[1]) >= radius_mm)
-    if len(outside) == 0 or ahead[outside[0]] >= path.length_mm:
-        return path.destination_mm.copy(), path.length_mm
-    k = int(outside[0])
-    return points[k], float(min(ahead[k], path.length_mm))
+    outside = np.hypot(points[..., 0] - centre[:, None, 0], points[..., 1] - centre[:, None, 1]) >= radius_mm
+    first = outside.argmax(axis=1)
+    rows = np.arange(len(arc))
+    crossing = ahead[rows, first]
+    beyond = ~outside[rows, first] | (crossing >= path.length_mm)  # the circle reaches past the end
+    targets = np.where(beyond[:, None], path.destination_mm, points[rows, first])
+    return targets, np.where(beyond, path.length_mm, np.minimum(crossing, path.length_mm))
 
 
 class PController:
@@ -82,18 +92,19 @@ class PController:
         """The proportional law: f = clip(Kp |θ|, 10, 40) Hz, in whole hertz."""
         return float(min(max(round(self.kp * abs(theta_deg)), 10), 40))
 
-    def _update_target(self, x: float, y: float) -> None:
-        arc, _, _ = self.path.project(np.array([x, y]))
-        reached = (
-            self.target_mm is not None and math.hypot(self.target_mm[0] - x, self.target_mm[1] - y) < self.arrive_mm
-        )
-        passed = float(arc) >= self.target_arc_mm
-        if self.target_mm is None or reached or passed:
-            self.target_mm, self.target_arc_mm = carrot(self.path, (x, y), self.lookahead_mm)
-
     def act(self, observation: np.ndarray) -> np.ndarray:
-        x, y, heading = pose_from_observation(observation)
-        self._update_target(x, y)
+        [action] = act_many([self], np.asarray(observation)[None, :])
+        return action
+
+    def _needs_target(self, x: float, y: float, arc: float) -> bool:
+        """No target yet, or the current one nearly reached or passed along the path."""
+        if self.target_mm is None:
+            return True
+        reached = math.hypot(self.target_mm[0] - x, self.target_mm[1] - y) < self.arrive_mm
+        return reached or arc >= self.target_arc_mm
+
+    def _decide(self, x: float, y: float, heading: float) -> np.ndarray:
+        """The command towards the current target from the pose (x, y mm; heading rad)."""
         bearing = math.atan2(self.target_mm[1] - y, self.target_mm[0] - x)
         theta = math.degrees((bearing - heading + math.pi) % (2 * math.pi) - math.pi)
         self.last_theta_deg = theta
@@ -102,3 +113,37 @@ class PController:
             return antenna_action(turn_left=theta > 0, frequency_hz=self.last_frequency_hz)
         self.last_frequency_hz = None
         return ELYTRA_ACTION.copy()
+
+
+def act_many(controllers: list, observations: np.ndarray) -> list:
+    """Each controller's action on its own observation (row j of ``observations`` is
+    ``controllers[j]``'s): what ``[c.act(o) for c, o in ...]`` gives, with the P-controllers'
+    projections onto their paths and their new targets computed in one call per path (and
+    look-ahead), not one per controller. Other controllers act one by one."""
+    actions = [None if isinstance(c, PController) else c.act(o) for c, o in zip(controllers, observations, strict=True)]
+    rows = [j for j, c in enumerate(controllers) if isinstance(c, PController)]
+    if not rows:
+        return actions
+    ps = [controllers[j] for j in rows]
+    x, y, heading = poses_from_observations(np.asarray(observations)[rows])
+    arc = np.empty(len(ps))
+    for group in _grouped(ps, lambda c: id(c.path)):
+        arc[group] = ps[group[0]].path.project(np.stack([x[group], y[group]], axis=1))[0]
+    xs, ys, arcs = x.tolist(), y.tolist(), arc.tolist()
+    renew = np.array([i for i, c in enumerate(ps) if c._needs_target(xs[i], ys[i], arcs[i])], dtype=int)
+    for group in _grouped([ps[i] for i in renew], lambda c: (id(c.path), c.lookahead_mm)):
+        c = ps[renew[group[0]]]
+        targets, target_arcs = carrots(c.path, arc[renew[group]], c.lookahead_mm)
+        for i, target, target_arc in zip(renew[group], targets, target_arcs.tolist(), strict=True):
+            ps[i].target_mm, ps[i].target_arc_mm = target, target_arc
+    for j, c, xi, yi, hi in zip(rows, ps, xs, ys, heading.tolist(), strict=True):
+        actions[j] = c._decide(xi, yi, hi)
+    return actions
+
+
+def _grouped(items: list, key) -> list[np.ndarray]:
+    """Positions in ``items`` grouped by ``key(item)``, groups in order of first appearance."""
+    groups: dict = {}
+    for i, item in enumerate(items):
+        groups.setdefault(key(item), []).append(i)
+    return [np.array(group, dtype=int) for group in groups.values()]

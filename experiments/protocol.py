@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from beetle_sim.controllers.pcontroller import STEER_THRESHOLD_DEG
+from beetle_sim.controllers.pcontroller import STEER_THRESHOLD_DEG, act_many
 from beetle_sim.envs.task import (
     DECISION_CLOCKS,
     DEFAULT_DECISION_CLOCK,
@@ -323,7 +323,7 @@ class TrialBatch:
     def _act(self, controllers: list, obs: np.ndarray, rows: np.ndarray) -> list:
         if self._policy is not None:  # one policy for every slot: one forward pass
             return self._policy.act_many(obs[rows])
-        return [controllers[k].act(obs[k]) for k in rows]
+        return act_many([controllers[k] for k in rows], obs[rows])
 
     def _record(self, spec: TrialSpec, info: dict, k: int, wall_s: float) -> dict:
         from beetle_sim import __version__

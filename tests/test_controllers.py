@@ -12,6 +12,7 @@ from beetle_sim.controllers import (
     RandomController,
     carrot,
 )
+from beetle_sim.controllers.pcontroller import act_many
 from beetle_sim.envs import Path, SinePathEnv
 from beetle_sim.envs.sine_path import OBS_INDEX, OBSERVATION
 
@@ -75,6 +76,39 @@ def test_baselines(straight):
     assert all(np.array_equal(a.act(None), b.act(None)) for _ in range(10))
     with pytest.raises(ValueError, match=r"PController\.kp"):
         PController(straight, kp=-1.0)
+
+
+def test_a_batch_of_controllers_acts_as_each_alone():
+    """``act_many`` (the sweep's one call per decision) gives every controller, P-controllers on
+    either direction of the path with their own gains and look-aheads among others, exactly the
+    actions and targets it reaches acting alone, step after step; 40 rows, so the batch's
+    projections take the k-d tree and the single ones do not."""
+    import copy
+
+    sine = Path.sine()
+    paths = (sine, sine.reversed())
+    rng = np.random.default_rng(7)
+    batch = []
+    for j in range(40):
+        path = paths[j % 2]
+        if j % 10 == 9:
+            batch.append(NoStimulation() if j % 20 == 9 else RandomController(j))
+        elif j % 7 == 3:
+            batch.append(FixedStimulusController(path, frequency_hz=30.0, lookahead_mm=40.0))
+        else:
+            batch.append(PController(path, kp=(0.25, 0.5, 0.75)[j % 3], lookahead_mm=(60.0, 30.0)[j % 4 == 1]))
+    alone = copy.deepcopy(batch)
+    arc = rng.uniform(0, sine.length_mm, len(batch))
+    for _ in range(25):
+        arc = np.minimum(arc + rng.uniform(0, 40, len(batch)), sine.length_mm)
+        xy = sine.point_at(arc) + rng.normal(0, 30, (len(batch), 2))
+        obs = np.stack([_obs(x, y, h) for (x, y), h in zip(xy, rng.uniform(-180, 180, len(batch)), strict=True)])
+        together = act_many(batch, obs)
+        for c, twin, action, o in zip(batch, alone, together, obs, strict=True):
+            assert np.array_equal(action, twin.act(o))
+            if isinstance(c, PController):
+                assert np.array_equal(c.target_mm, twin.target_mm) and c.target_arc_mm == twin.target_arc_mm
+                assert c.last_theta_deg == twin.last_theta_deg
 
 
 class _Payload:
