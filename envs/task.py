@@ -96,6 +96,12 @@ REWARD_TERMS = ("progress", "path_distance", "success", "left_floor", "stimulati
 NONE, ELYTRA, LEFT, RIGHT = 0, 1, 2, 3
 """Stimulus kinds of a step; LEFT/RIGHT - 2 is the antenna's side index."""
 KIND_NAMES = ("none", "elytra", "left", "right")
+_DISCRETE_KINDS = np.array(
+    [NONE, ELYTRA] + [LEFT] * len(DISCRETE_FREQUENCIES_HZ) + [RIGHT] * len(DISCRETE_FREQUENCIES_HZ)
+)
+_DISCRETE_FREQUENCIES_HZ = np.array([0.0, 0.0, *DISCRETE_FREQUENCIES_HZ, *DISCRETE_FREQUENCIES_HZ])
+"""Discrete action a: no stimulus, the elytra, then the left antenna and the right one at each
+of ``DISCRETE_FREQUENCIES_HZ``."""
 NO_STIMULUS = {"kind": "none", "side": "", "frequency_hz": 0.0, "response_deg_s": 0.0, "answer": ""}
 """A step's stimulus record when it delivered none (``answer``: ``response.ANSWERS``)."""
 RESET_OPTIONS = ("beetle_id", "new_session", "rest_s", "session", "t_update", "reverse")
@@ -202,36 +208,63 @@ def _wrap(angle):
 
 def decode_action(action_type: str, action) -> tuple[int, float]:
     """(kind, frequency) of one action, with a clear error for an invalid one."""
+    kinds, frequencies = decode_actions(action_type, [action])
+    return int(kinds[0]), float(frequencies[0])
+
+
+def decode_actions(action_type: str, actions) -> tuple[np.ndarray, np.ndarray]:
+    """(kinds, frequencies) of a batch of actions, one each, the first invalid one refused with
+    a clear error; the continuous ones checked and decoded as one array."""
     if action_type == "discrete":
-        n = 2 + 2 * len(DISCRETE_FREQUENCIES_HZ)
-        if isinstance(action, np.ndarray) and action.shape in ((), (1,)):
-            action = action.reshape(()).item()
-        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
-            raise ValueError(f"discrete action must be an integer in [0, {n - 1}], got {action!r}")
-        a = int(action)
-        if not 0 <= a < n:
-            raise ValueError(f"discrete action must be in [0, {n - 1}], got {a}")
-        if a < 2:
-            return (NONE, ELYTRA)[a], 0.0
-        k, m = a - 2, len(DISCRETE_FREQUENCIES_HZ)
-        return (LEFT if k < m else RIGHT), DISCRETE_FREQUENCIES_HZ[k % m]
+        index = np.array([_discrete_index(a) for a in actions], dtype=int)
+        return _DISCRETE_KINDS[index], _DISCRETE_FREQUENCIES_HZ[index]
+    if all(isinstance(a, np.ndarray) and a.shape == (2,) and a.dtype.kind == "f" for a in actions):
+        values = np.array(actions, dtype=float).reshape(-1, 2)  # what the env's own actions are
+    else:
+        values = np.array([_continuous_values(a) for a in actions]).reshape(-1, 2)  # each checked in turn
+    _check_continuous(values)
+    turn, thrust = values[:, 0], values[:, 1]
+    low, high = ANTENNA_FREQUENCY_RANGE_HZ
+    steer = np.abs(turn) >= CONTINUOUS_DEADZONE
+    frequency = low + (high - low) * (np.abs(turn) - CONTINUOUS_DEADZONE) / (1.0 - CONTINUOUS_DEADZONE)
+    # A left turn (turn > 0) needs the right antenna (3.1).
+    kinds = np.where(steer, np.where(turn > 0, RIGHT, LEFT), np.where(thrust > 0.0, ELYTRA, NONE))
+    return kinds, np.where(steer, np.minimum(np.maximum(frequency, low), high), 0.0)
+
+
+def _discrete_index(action) -> int:
+    """One discrete action as an index in [0, n), or the error naming what is wrong with it."""
+    n = len(_DISCRETE_KINDS)
+    if isinstance(action, np.ndarray) and action.shape in ((), (1,)):
+        action = action.reshape(()).item()
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+        raise ValueError(f"discrete action must be an integer in [0, {n - 1}], got {action!r}")
+    a = int(action)
+    if not 0 <= a < n:
+        raise ValueError(f"discrete action must be in [0, {n - 1}], got {a}")
+    return a
+
+
+def _continuous_values(action) -> np.ndarray:
+    """One continuous action as floats (2,), or the error naming what is wrong with it."""
     raw = np.asarray(action)
     if raw.dtype == bool or not (np.issubdtype(raw.dtype, np.integer) or np.issubdtype(raw.dtype, np.floating)):
         raise ValueError(f"continuous action must be real numbers (turn, thrust), got {action!r}")
     a = raw.astype(float)
     if a.shape != (2,):
         raise ValueError(f"continuous action must have shape (2,) = (turn, thrust), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"continuous action must be finite, got {a.tolist()}")
-    if np.any(np.abs(a) > 1.0 + 1e-6):
-        raise ValueError(f"continuous action must be in [-1, 1]^2, got {a.tolist()}")
-    turn, thrust = float(a[0]), float(a[1])
-    if abs(turn) >= CONTINUOUS_DEADZONE:
-        low, high = ANTENNA_FREQUENCY_RANGE_HZ
-        frequency = low + (high - low) * (abs(turn) - CONTINUOUS_DEADZONE) / (1.0 - CONTINUOUS_DEADZONE)
-        # A left turn (turn > 0) needs the right antenna (3.1).
-        return (RIGHT if turn > 0 else LEFT), min(max(frequency, low), high)
-    return (ELYTRA, 0.0) if thrust > 0.0 else (NONE, 0.0)
+    _check_continuous(a[None, :])
+    return a
+
+
+def _check_continuous(values: np.ndarray) -> None:
+    """Refuse the first of continuous actions (m, 2) that is not finite or not in [-1, 1]^2."""
+    finite = np.isfinite(values).all(axis=1)
+    inside = ~np.any(np.abs(values) > 1.0 + 1e-6, axis=1)
+    for j in np.flatnonzero(~(finite & inside)):
+        if not finite[j]:
+            raise ValueError(f"continuous action must be finite, got {values[j].tolist()}")
+        raise ValueError(f"continuous action must be in [-1, 1]^2, got {values[j].tolist()}")
 
 
 @functools.lru_cache(maxsize=4096)
@@ -435,9 +468,7 @@ class SinePathTask:
             raise ValueError(f"expected {len(rows)} actions, one per env, got {len(actions)}")
         if np.any(self.done[rows]):
             raise RuntimeError("step() called on a finished episode: call reset() first")
-        decoded = [decode_action(self.spec.action_type, a) for a in actions]
-        kind = np.array([d[0] for d in decoded], dtype=int)
-        freq = np.array([d[1] for d in decoded])
+        kind, freq = decode_actions(self.spec.action_type, actions)
         stimulated = kind != NONE
         train_s = np.zeros(len(rows))
         records = [{"time_s": float(self.time_s[k]), **NO_STIMULUS} for k in rows]

@@ -1,13 +1,15 @@
 """Property tests: whatever a user passes, the env and the stimuli either accept it and run, or
 refuse it with a ValueError or TypeError (never another exception, never a silent NaN)."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from beetle_sim.envs import SinePathEnv
-from beetle_sim.envs.task import RESET_OPTIONS
+from beetle_sim.envs.task import RESET_OPTIONS, decode_action, decode_actions
 from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus
 
 ANYTHING = st.one_of(
@@ -43,6 +45,33 @@ def test_any_action_is_taken_or_refused_clearly(env, action):
     except (ValueError, TypeError):
         return
     assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+
+
+PAIRS = st.lists(st.one_of(st.floats(-1.5, 1.5), st.sampled_from([np.nan, np.inf])), min_size=2, max_size=2).map(
+    lambda v: np.array(v, dtype=np.float32)
+)
+"""Continuous actions as the envs' own callers pass them (float32 pairs), some out of range."""
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    action_type=st.sampled_from(["discrete", "continuous"]),
+    actions=st.one_of(st.lists(PAIRS, min_size=1, max_size=5), st.lists(ACTIONS, min_size=1, max_size=5)),
+)
+def test_a_batch_of_actions_decodes_as_each_alone_or_is_refused_as_its_first_bad_one(action_type, actions):
+    """The env steps decode their rows' actions as one batch (``decode_actions``: float pairs
+    as one array, anything else one by one); whatever the mix, that is each action's own
+    decoding, or the first refused action's error."""
+    alone = []
+    for action in actions:
+        try:
+            alone.append(decode_action(action_type, action))
+        except (ValueError, TypeError) as error:
+            with pytest.raises(type(error), match=re.escape(str(error))):
+                decode_actions(action_type, actions)
+            return
+    kinds, frequencies = decode_actions(action_type, actions)
+    assert list(zip(kinds.tolist(), frequencies.tolist(), strict=True)) == alone
 
 
 @SETTINGS
