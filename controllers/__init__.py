@@ -7,7 +7,7 @@ trained in.
 
 from beetle_sim.controllers.base import Controller, pose_from_observation
 from beetle_sim.controllers.baselines import FixedStimulusController, NoStimulation, RandomController
-from beetle_sim.controllers.pcontroller import PController, carrot
+from beetle_sim.controllers.pcontroller import PController, act_many, carrot
 
 CONTROLLERS = ("pcontroller", "fixed", "none", "random", "policy")
 
@@ -38,6 +38,7 @@ __all__ = [
     "NoStimulation",
     "PController",
     "RandomController",
+    "act_many",
     "carrot",
     "make_controller",
     "pose_from_observation",
