@@ -7,7 +7,9 @@ the calibration) measures the simulated beetle the same way:
 
 - ``navigation_table_s1``: turning angle (heading change over the turn window of the filtered
   trajectory, ``protocol.TURN_WINDOW_S``) per antenna and frequency bin, ±2.7 SD trimmed, over
-  the analysed navigations of one Kp; ``table_s1_match`` scores it against the paper's band;
+  the analysed navigations of one Kp; ``table_s1_match`` scores it against the paper's band.
+  Every report gives it over the successful navigations alone beside it: the paper's n = 859
+  is what its Table S2 implies for those (``PAPER_TABLE_S1_STIMULI``), not for all analysed ones;
 - ``elytra_gain``: Fig. 1F's speed gain per elytra stimulus (``protocol.ELYTRA_WINDOW_S``);
 - ``session_attenuation``: Fig. S5A (failures, trials 1-4 against 9-12) and S5B (turning angle
   per bin, the same groups; pooled Welch t-test);
@@ -43,6 +45,13 @@ MEAN_TOLERANCE_DEG, SD_TOLERANCE = 2.5, 0.35
 """A bin matches Table S1 when its mean is within ±2.5° and its SD within ±35 % (issue 3)."""
 TABLE_S1_KP = 0.5
 """Table S1 came from the Kp 0.5 navigations (2.5)."""
+PAPER_TABLE_S1_STIMULI = 859
+"""Fig. 1E's n (N = 16 beetles). Table S2's Kp 0.5 row implies ~1,330 stimuli in the successful
+navigations (success rate x 157 / 9 analysed trials x stimuli per successful trial, summed over
+t_update); at the simulated share of antenna stimuli among them (0.61-0.63) that is 815-839
+measured turns, against 1,023-1,118 once the failed analysed navigations' turns are added
+(``tools/table_s1_readings.py``, docs/measured.md stop 38). Which navigations the paper pooled is
+not stated (2.5); the count favours the successful ones."""
 EARLY, LATE = range(0, 4), range(8, 12)
 """Fig. S5's groups: trials 1-4 and 9-12 of a beetle's twelve."""
 PAPER_ELYTRA_GAIN_MM_S = 40.0
@@ -272,9 +281,12 @@ def unilateral_answers(records: list[dict]) -> dict:
 def summary(records: list[dict]) -> dict:
     """Everything above, JSON-ready, for a sweep's ``summary.json`` and report."""
     rows = navigation_table_s1(records)
+    won = navigation_table_s1([r for r in records if r["success"]])
     return {
         "table_s1_kp_0.5": rows,
         "table_s1_match": table_s1_match(rows),
+        "table_s1_kp_0.5_successful": won,
+        "table_s1_match_successful": table_s1_match(won),
         "elytra_gain_kp_0.5": elytra_gain(records),
         "session_attenuation": session_attenuation(records),
         "stimuli_per_decision": {str(k): v for k, v in stimuli_per_decision(records).items()},
@@ -295,6 +307,7 @@ def summary_md(s: dict) -> str:
         f"within ±{MEAN_TOLERANCE_DEG}° and its SD within ±{100 * SD_TOLERANCE:.0f} % of the paper's: "
         f"**{m['bins_matched']}/{m['bins']}** bins; means {'grow' if m['graded'] else 'do not grow'} with "
         "frequency on both sides.",
+        *_successful_md(s),
         "",
         "| antenna | bin (Hz) | simulated mean ± SD (°) | n | paper mean ± SD (°) | match |",
         "|---|---|---|---|---|---|",
@@ -355,6 +368,22 @@ def summary_md(s: dict) -> str:
             f"mean turn in the stimulated direction {u['mean_turn_deg']:.1f}°.",
         ]
     return "\n".join(lines)
+
+
+def _successful_md(s: dict) -> list[str]:
+    """The same table over the successful navigations alone, in two lines (older summaries lack it)."""
+    if "table_s1_match_successful" not in s:
+        return []
+    w = s["table_s1_match_successful"]
+    n_all, n_won = (sum(r["n"] for r in s[key]) for key in ("table_s1_kp_0.5", "table_s1_kp_0.5_successful"))
+    top = " / ".join(f"{r['mean_deg']:.1f}°" for r in s["table_s1_kp_0.5_successful"] if r["freq_low_hz"] == 33)
+    return [
+        "",
+        f"Over the successful navigations alone: **{w['bins_matched']}/{w['bins']}** bins (33-40 Hz {top}), means "
+        f"{'grow' if w['graded'] else 'do not grow'}; {n_won} turns measured against {n_all} over all analysed ones",
+        f"and the paper's {PAPER_TABLE_S1_STIMULI}, which its Table S2 implies for the successful ones "
+        "(`PAPER_TABLE_S1_STIMULI`).",
+    ]
 
 
 def _answers_md(rows: list[dict]) -> list[str]:

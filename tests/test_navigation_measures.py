@@ -59,6 +59,21 @@ def test_only_the_analysed_navigations_of_kp_half_count():
     assert sum(r["n"] for r in rows) == len(base["turning_angles_deg"])
 
 
+def test_the_report_gives_table_s1_over_the_successful_navigations_beside_the_analysed_ones():
+    """A failed analysed navigation whose turns are all zero drags the analysed table off the
+    paper's; the successful-only table is the paper's again, and the report says both."""
+    won = _paper_like_records()[0]
+    lost = {**won, "success": False, "outcome": "left_floor", "turning_angles_deg": [0.0] * len(won["frequencies_hz"])}
+    s = responses.summary([won, lost])
+    assert s["table_s1_match"]["bins_matched"] == 0 and s["table_s1_match_successful"]["bins_matched"] == 8
+    assert sum(r["n"] for r in s["table_s1_kp_0.5_successful"]) == len(won["turning_angles_deg"])
+    text = responses.summary_md(s)
+    assert "**0/8** bins" in text and "Over the successful navigations alone: **8/8** bins" in text
+    n_all = sum(r["n"] for r in s["table_s1_kp_0.5"])  # after the trimming; the zeros are in it
+    assert n_all > len(won["turning_angles_deg"])
+    assert f"{len(won['turning_angles_deg'])} turns measured against {n_all} over all analysed ones" in text
+
+
 def test_session_attenuation_compares_the_first_and_last_four_trials():
     early = [
         _record(trial=k, success=True, sides=["left"] * 3, freqs=[12] * 3, angles=[-20.0, -21.0, -22.0])
