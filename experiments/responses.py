@@ -371,7 +371,8 @@ def summary_md(s: dict) -> str:
 
 
 def _successful_md(s: dict) -> list[str]:
-    """The same table over the successful navigations alone, in two lines (older summaries lack it)."""
+    """The same table's score over the successful navigations alone, a paragraph of its own
+    (summaries written before it have none)."""
     if "table_s1_match_successful" not in s:
         return []
     w = s["table_s1_match_successful"]

@@ -10,9 +10,9 @@ from beetle_sim.controllers import (
     NoStimulation,
     PController,
     RandomController,
+    act_many,
     carrot,
 )
-from beetle_sim.controllers.pcontroller import act_many
 from beetle_sim.envs import Path, SinePathEnv
 from beetle_sim.envs.sine_path import OBS_INDEX, OBSERVATION
 

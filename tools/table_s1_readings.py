@@ -19,16 +19,15 @@ import json
 from pathlib import Path
 
 from beetle_sim.experiments.analysis import load_paper_table_s2
-from beetle_sim.experiments.responses import TABLE_S1_KP, navigation_table_s1, table_s1_match
+from beetle_sim.experiments.responses import (
+    PAPER_TABLE_S1_STIMULI,
+    TABLE_S1_KP,
+    navigation_table_s1,
+    table_s1_match,
+)
+from beetle_sim.experiments.sweep import read_records
 
-PAPER_TURNS = 859
 ANALYSED_PER_PAIR = 157 / 9
-
-
-def _records(sweep: Path) -> list[dict]:
-    return [
-        json.loads(line) for f in sorted((sweep / "records").glob("*.jsonl")) for line in f.read_text().splitlines()
-    ]
 
 
 def _reading(chosen: list[dict]) -> dict:
@@ -57,7 +56,8 @@ def main() -> None:
     )
     paper_failed = len(paper) * ANALYSED_PER_PAIR - paper_wins
     for sweep in args.sweeps:
-        analysed = [r for r in _records(sweep) if r["kp"] == TABLE_S1_KP and not r["excluded"]]
+        records = [r for f in sorted((sweep / "records").glob("*.jsonl")) for r in read_records(f)]
+        analysed = [r for r in records if r["kp"] == TABLE_S1_KP and not r["excluded"]]
         successful = [r for r in analysed if r["success"]]
         readings = {"analysed": _reading(analysed), "successful": _reading(successful)}
         wins, fails = readings["successful"], [r for r in analysed if not r["success"]]
@@ -67,7 +67,7 @@ def main() -> None:
         implied = {
             "successful": round(implied_successful),
             "analysed": round(implied_successful + per_failed * paper_failed),
-            "paper": PAPER_TURNS,
+            "paper": PAPER_TABLE_S1_STIMULI,
             "bridge": {"antenna_share": round(share, 3), "measured_per_failed_trial": round(per_failed, 1)},
         }
         print(json.dumps({"sweep": str(sweep), **readings, "paper_n_implied": implied}))
