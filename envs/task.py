@@ -220,9 +220,9 @@ def decode_actions(action_type: str, actions) -> tuple[np.ndarray, np.ndarray]:
         return _DISCRETE_KINDS[index], _DISCRETE_FREQUENCIES_HZ[index]
     if all(isinstance(a, np.ndarray) and a.shape == (2,) and a.dtype.kind == "f" for a in actions):
         values = np.array(actions, dtype=float).reshape(-1, 2)  # what the env's own actions are
+        _check_continuous(values)
     else:
         values = np.array([_continuous_values(a) for a in actions]).reshape(-1, 2)  # each checked in turn
-    _check_continuous(values)
     turn, thrust = values[:, 0], values[:, 1]
     low, high = ANTENNA_FREQUENCY_RANGE_HZ
     steer = np.abs(turn) >= CONTINUOUS_DEADZONE

@@ -48,8 +48,9 @@ TABLE_S1_KP = 0.5
 PAPER_TABLE_S1_STIMULI = 859
 """Fig. 1E's n (N = 16 beetles). Table S2's Kp 0.5 row implies ~1,330 stimuli in the successful
 navigations (success rate x 157 / 9 analysed trials x stimuli per successful trial, summed over
-t_update); at the simulated share of antenna stimuli among them (0.61-0.63) that is 815-839
-measured turns, against 1,023-1,118 once the failed analysed navigations' turns are added
+t_update). Bridged by each sweep's own share of antenna stimuli and turns per failed trial, that
+is 807-887 measured turns for the successful navigations and 1,023-1,371 for all analysed ones,
+over the three profiles' default physics sweeps and the calibrated profile's seven replicates
 (``tools/table_s1_readings.py``, docs/measured.md stop 38). Which navigations the paper pooled is
 not stated (2.5); the count favours the successful ones."""
 EARLY, LATE = range(0, 4), range(8, 12)
