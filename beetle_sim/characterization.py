@@ -13,6 +13,12 @@ Measurement, from the thorax trajectory:
 - elytra speed gain: mean 100 ms-window speed over ``speed_window_s`` after onset minus that over
   ``speed_window_s`` before it (Fig. 1F: "stimulation-free" vs "stimulation" periods).
 
+Each is taken twice: from the body's true poses (what ``beetle_sim.fit`` targets), and as the
+paper took it, from the motion capture's filtered trajectory (100 Hz, noise, marker loss, the
+0.1 s trailing average; 2.4-2.5), with the same functions the navigations' records use
+(``capture_turning_angles``, ``capture_speed_gains``). The capture's lag takes part of a fast
+response out of the windows (docs/measured.md, stop 39).
+
 ``beetle_sim.fit`` emulates exactly this protocol at the response-model level;
 ``beetle-sim characterize`` runs it on the physics.
 """
@@ -26,6 +32,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from beetle_sim.envs.mocap import MocapParams, MotionCapture
 from beetle_sim.stimuli import AntennaStimulus, ElytraStimulus, Side, Stimulus
 from beetle_sim.validation import check_range
 
@@ -53,6 +60,9 @@ class CharacterizationProtocol:
     speed_window_s: float = 0.5
     outlier_sd: float = 2.7
     """Outliers beyond ±2.7 SD of their bin are removed (2.5)."""
+    capture: MocapParams = field(default_factory=MocapParams)
+    """The motion capture the captured measures are taken through (the profile's, from the
+    command line)."""
 
     LIMITS: ClassVar[dict[str, tuple[int, int]]] = {
         "beetles": (1, 10_000),
@@ -114,6 +124,52 @@ def frequency_bin(frequency_hz: float) -> int:
     raise ValueError(f"frequency_hz must be in [10, 40], got {frequency_hz!r}")
 
 
+def capture_turning_angles(time_s: np.ndarray, heading_rad: np.ndarray, onsets_s, window_s: float) -> list[float]:
+    """Heading change (deg) over ``window_s`` from each onset on a captured trajectory (times,
+    unwrapped headings): from the last frame before the onset to the first at or after the
+    window's end. Onsets whose window runs past the trajectory are left out, so the angles are
+    those of the first onsets."""
+    angles = []
+    for onset in onsets_s:
+        i0 = int(np.searchsorted(time_s, onset))
+        i1 = int(np.searchsorted(time_s, onset + window_s))
+        if i1 < len(time_s):
+            angles.append(math.degrees(heading_rad[i1] - heading_rad[max(i0 - 1, 0)]))
+    return angles
+
+
+def capture_speed_gains(time_s: np.ndarray, xy_mm: np.ndarray, onsets_s, window_s: float) -> list[float]:
+    """Each onset's speed gain (mm/s) on a captured trajectory: the mean 100 ms-window speed over
+    ``window_s`` after it minus that over ``window_s`` before it (Fig. 1F). Onsets without both
+    windows inside the trajectory are left out."""
+    from beetle_sim.walker import window_speed
+
+    dt = float(np.median(np.diff(time_s))) if len(time_s) > 1 else 0.01
+    onsets = np.searchsorted(time_s, list(onsets_s))
+    span = round(window_s / dt)
+    onsets = onsets[(onsets >= span) & (onsets + span <= len(time_s))]
+    if not len(onsets):
+        return []
+    fine = window_speed(time_s, xy_mm[:, 0], xy_mm[:, 1])
+    return [float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()) for i0 in onsets]
+
+
+def captured_trajectory(
+    capture: MocapParams, rng: np.random.Generator, t: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray
+) -> np.ndarray:
+    """(n, 4) time, x, y, unwrapped heading of a true trajectory (poses at the body's steps
+    ``t``) as the offline analysis sees it through ``capture``: every frame's pose at the
+    capture rate, tracked, filtered."""
+    dt = float(t[1] - t[0])
+    every = max(1, round(1.0 / (capture.rate_hz * dt)))
+    frames = np.arange(every - 1, len(t), every)
+    tracker = MotionCapture(capture, 1)
+    tracker.start(0, rng)
+    tracker.observe([0], np.stack([x[frames], y[frames], heading[frames]], axis=-1)[None], np.array([len(frames)]))
+    seen = tracker.analysed[0]
+    return np.column_stack((t[frames], seen[:, :2], np.unwrap(seen[:, 2])))
+
+
 def trimmed_stats(values: np.ndarray, outlier_sd: float) -> tuple[float, float, int]:
     """Mean, SD (ddof 1) and count after one pass of removing values beyond ±k SD (2.5)."""
     values = np.asarray(values, dtype=float)
@@ -167,6 +223,10 @@ class CharacterizationResult:
     """Heading rate (deg/s) from TRACE_BEFORE_S before to TRACE_AFTER_S after each antenna onset."""
     speed_traces: list[np.ndarray] = field(default_factory=list)
     """Speed (mm/s) around each elytra onset."""
+    captured_angle_deg: list[float] = field(default_factory=list)
+    """``angle_deg`` measured as the paper did, through the motion capture."""
+    captured_elytra_gain_mm_s: list[float] = field(default_factory=list)
+    """``elytra_gain_mm_s`` through the motion capture."""
     simulated_s: float = 0.0
     unstable: bool = False
 
@@ -181,13 +241,17 @@ class CharacterizationResult:
             "commanded_elytra_gain_mm_s",
             "yaw_traces",
             "speed_traces",
+            "captured_angle_deg",
+            "captured_elytra_gain_mm_s",
         ):
             getattr(self, name).extend(getattr(other, name))
         self.simulated_s += other.simulated_s
         self.unstable |= other.unstable
 
-    def table_s1(self, outlier_sd: float) -> list[dict]:
-        return table_s1_rows(self.side, self.frequency_hz, self.angle_deg, outlier_sd)
+    def table_s1(self, outlier_sd: float, captured: bool = False) -> list[dict]:
+        """Table S1 of the true-pose angles, or of those measured through the capture."""
+        angles = self.captured_angle_deg if captured else self.angle_deg
+        return table_s1_rows(self.side, self.frequency_hz, angles, outlier_sd)
 
 
 def characterize_beetle(
@@ -235,6 +299,13 @@ def characterize_beetle(
             wanted = desired_speed[i0 : i0 + speed_steps].mean() - desired_speed[i0 - speed_steps : i0].mean()
             out.commanded_elytra_gain_mm_s.append(float(wanted))
             out.speed_traces.append(speed[window])
+    # The same stimuli as the paper measured them; the capture's stream is its own, so the
+    # beetle's draws and the true-pose measures are those of a run without it.
+    seen = captured_trajectory(protocol.capture, np.random.default_rng([seed, beetle_id, 2]), t, x, y, heading)
+    antenna = [o for o, s in zip(onsets, schedule, strict=True) if isinstance(s, AntennaStimulus)]
+    elytra = [o for o, s in zip(onsets, schedule, strict=True) if not isinstance(s, AntennaStimulus)]
+    out.captured_angle_deg.extend(capture_turning_angles(seen[:, 0], seen[:, 3], antenna, protocol.turn_window_s))
+    out.captured_elytra_gain_mm_s.extend(capture_speed_gains(seen[:, 0], seen[:, 1:3], elytra, protocol.speed_window_s))
     out.simulated_s = float(t[-1])
     out.unstable = beetle.walker.unstable
     return out

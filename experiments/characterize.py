@@ -2,7 +2,9 @@
 
 Virtual beetles walk freely and receive antenna stimuli on both sides across 10-40 Hz and
 elytra stimuli (``beetle_sim.characterization``); turning angles are measured from the
-physics trajectory and grouped into Table S1's bins with the ±2.7 SD outlier rule.
+physics trajectory and grouped into Table S1's bins with the ±2.7 SD outlier rule. Each measure
+is reported twice: from the body's true poses (what the fit targets) and through the profile's
+motion capture, as the paper measured (its filtered trajectory, 2.5).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from beetle_sim.characterization import (
     CharacterizationResult,
     run_characterization,
 )
+from beetle_sim.envs.mocap import load_capture_params
 from beetle_sim.experiments.options import (
     add_backend,
     add_profile,
@@ -156,6 +159,7 @@ def run(args: argparse.Namespace) -> dict:
         beetles=args.beetles,
         antenna_stimuli=args.stimuli,
         elytra_stimuli=args.elytra_stimuli,
+        capture=load_capture_params(args.profile),
     )
     started = time.perf_counter()
     beetle = make_beetle(args.backend, args.population, load_response_params(profile=args.profile))
@@ -165,8 +169,11 @@ def run(args: argparse.Namespace) -> dict:
         )
     wall = time.perf_counter() - started
     rows = result.table_s1(protocol.outlier_sd)
+    captured = result.table_s1(protocol.outlier_sd, captured=True)
     gains = np.array(result.elytra_gain_mm_s)
     elytra_gain = float(gains.mean()) if len(gains) else float("nan")
+    seen = np.array(result.captured_elytra_gain_mm_s)
+    captured_gain = float(seen.mean()) if len(seen) else float("nan")
 
     args.out.mkdir(parents=True, exist_ok=True)
     _write_csv(
@@ -184,7 +191,10 @@ def run(args: argparse.Namespace) -> dict:
     paper = load_table_s1()
     _write_csv(
         args.out / "table_s1.csv",
-        ["side", "freq_low_hz", "freq_high_hz", "mean_deg", "sd_deg", "n", "paper_mean_deg", "paper_sd_deg"],
+        [
+            *("side", "freq_low_hz", "freq_high_hz", "mean_deg", "sd_deg", "n", "paper_mean_deg", "paper_sd_deg"),
+            *("captured_mean_deg", "captured_sd_deg", "captured_n"),
+        ],
         (
             [
                 r["side"],
@@ -195,8 +205,11 @@ def run(args: argparse.Namespace) -> dict:
                 r["n"],
                 p["mean_deg"],
                 p["sd_deg"],
+                f"{c['mean_deg']:.2f}",
+                f"{c['sd_deg']:.2f}",
+                c["n"],
             ]
-            for r, p in zip(rows, paper, strict=True)
+            for r, p, c in zip(rows, paper, captured, strict=True)
         ),
     )
     plots = _plot(result, rows, args.out)
@@ -207,19 +220,25 @@ def run(args: argparse.Namespace) -> dict:
     )
     print(
         f"{'antenna':<8}{'bin (Hz)':>9}{'sim mean':>10}{'paper':>8}{'delta':>8}"
-        f"{'sim SD':>9}{'paper':>8}{'ratio':>7}{'n':>5}"
+        f"{'sim SD':>9}{'paper':>8}{'ratio':>7}{'n':>5}{'captured':>10}{'SD':>7}"
     )
-    for r, p in zip(rows, paper, strict=True):
+    for r, p, c in zip(rows, paper, captured, strict=True):
         print(
             f"{r['side']:<8}{r['freq_low_hz']:>5}-{r['freq_high_hz']:<3}{r['mean_deg']:>10.2f}{p['mean_deg']:>8.2f}"
             f"{r['mean_deg'] - p['mean_deg']:>+8.2f}{r['sd_deg']:>9.2f}{p['sd_deg']:>8.2f}"
-            f"{r['sd_deg'] / p['sd_deg']:>7.2f}{r['n']:>5}"
+            f"{r['sd_deg'] / p['sd_deg']:>7.2f}{r['n']:>5}{c['mean_deg']:>10.2f}{c['sd_deg']:>7.2f}"
         )
-    print(f"elytra: forward speed +{elytra_gain:.1f} mm/s on average (paper: ~40 mm/s)")
+    print(
+        f"elytra: forward speed +{elytra_gain:.1f} mm/s on average, +{captured_gain:.1f} through the capture "
+        "(paper: ~40 mm/s)"
+    )
+    print("(captured: measured as the paper did, on the motion capture's filtered trajectory)")
     print(f"wrote {args.out}/stimuli.csv, table_s1.csv, summary.json and {len(plots)} figures")
     summary = {
         "table_s1": rows,
         "elytra_speed_gain_mm_s": elytra_gain,
+        "table_s1_captured": captured,
+        "elytra_speed_gain_captured_mm_s": captured_gain,
         "paper_table_s1": paper,
         "beetles": protocol.beetles,
         "antenna_stimuli": len(result.angle_deg),

@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from beetle_sim.characterization import capture_speed_gains, capture_turning_angles
 from beetle_sim.controllers.pcontroller import STEER_THRESHOLD_DEG, act_many
 from beetle_sim.envs.task import (
     DECISION_CLOCKS,
@@ -29,7 +30,6 @@ from beetle_sim.envs.task import (
 from beetle_sim.model_files import simulation_files_sha256, source_sha256
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES, load_profile
 from beetle_sim.stimuli import ANTENNA_FREQUENCY_RANGE_HZ
-from beetle_sim.walker import window_speed
 
 KPS = (0.25, 0.50, 0.75)
 PAIRS = tuple((kp, t) for t in T_UPDATES for kp in KPS)
@@ -172,21 +172,9 @@ def trial_metrics(info: dict, path) -> dict:
     samples = np.arange(half, len(t) - half, every)
     speed = np.hypot(*(xy[samples + half] - xy[samples - half]).T) / (t[samples + half] - t[samples - half])
     stimuli = info["stimuli"]
-    angles = []
-    for s in stimuli:
-        if s["kind"] != "antenna":
-            continue
-        i0 = int(np.searchsorted(t, s["time_s"]))
-        i1 = int(np.searchsorted(t, s["time_s"] + TURN_WINDOW_S))
-        if i1 < len(t):
-            angles.append(math.degrees(heading[i1] - heading[max(i0 - 1, 0)]))
-    gains = []
-    onsets = np.searchsorted(t, [s["time_s"] for s in stimuli if s["kind"] == "elytra"])
-    span = round(ELYTRA_WINDOW_S / dt)
-    onsets = onsets[(onsets >= span) & (onsets + span <= len(t))]
-    if len(onsets):
-        fine = window_speed(t, xy[:, 0], xy[:, 1])
-        gains = [float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()) for i0 in onsets]
+    onsets = {kind: [s["time_s"] for s in stimuli if s["kind"] == kind] for kind in ("antenna", "elytra")}
+    angles = capture_turning_angles(t, heading, onsets["antenna"], TURN_WINDOW_S)
+    gains = capture_speed_gains(t, xy, onsets["elytra"], ELYTRA_WINDOW_S)
     positions = unilateral_run_positions(stimuli)
     run = max(positions, default=0)  # the longest run on one antenna
     lost = float(info["lost_frame_fraction"])

@@ -8,9 +8,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from beetle_sim.beetle import Beetles
-from beetle_sim.characterization import CharacterizationProtocol, frequency_bin
+from beetle_sim.beetle import Beetles, make_beetle
+from beetle_sim.characterization import CharacterizationProtocol, frequency_bin, run_characterization
 from beetle_sim.drive_map import load_drive_map
+from beetle_sim.envs.mocap import MocapParams
 from beetle_sim.experiments.cli import main
 from beetle_sim.fit import _emulate, _Emulation, cell_stats, emulated_angles, profile_likelihood, stored_realisation
 from beetle_sim.model_files import assets_dir
@@ -107,6 +108,27 @@ def test_full_characterisation_reproduces_table_s1(tmp_path):
         assert means == sorted(means)
     assert 30.0 <= result["elytra_speed_gain_mm_s"] <= 50.0
     assert result["wall_s"] < 600
+
+
+def test_the_captured_measures_are_the_true_ones_through_an_ideal_capture_and_lag_through_the_papers():
+    """The characterisation's second measurement, through the motion capture (the navigations'
+    functions on the filtered trajectory): with no noise, no loss and no averaging it gives the
+    true-pose angles and gains (up to the 100 Hz frames); through the default capture the 0.1 s
+    trailing average and the lost frames shrink both, the elytra gain most (docs/measured.md)."""
+    beetle = make_beetle("reduced", 0, load_response_params(profile="s1"))
+    ideal = MocapParams(position_noise_mm=0.0, heading_noise_deg=0.0, loss_alpha=1e-3, filter_window_s=0.0)
+    runs = [
+        run_characterization(CharacterizationProtocol(beetles=6, capture=c), beetle) for c in (ideal, MocapParams())
+    ]
+    for run in runs:
+        assert len(run.captured_angle_deg) == len(run.angle_deg) and len(run.captured_elytra_gain_mm_s) == 60
+    true, seen = np.array(runs[0].angle_deg), np.array(runs[0].captured_angle_deg)
+    assert np.allclose(seen, true, atol=0.5)
+    assert runs[1].angle_deg == runs[0].angle_deg  # the capture draws from a stream of its own
+    gains = [np.mean(r.elytra_gain_mm_s) for r in runs]
+    assert gains[0] == gains[1] and abs(np.mean(runs[0].captured_elytra_gain_mm_s) - gains[0]) < 1.5
+    assert np.mean(np.abs(runs[1].captured_angle_deg)) < 0.97 * np.mean(np.abs(true))
+    assert np.mean(runs[1].captured_elytra_gain_mm_s) < gains[0] - 3.0
 
 
 def test_the_committed_parameters_reproduce_table_s1_on_beetles_the_fit_never_saw():
