@@ -335,6 +335,9 @@ def fitted_values(params: ResponseParams) -> dict:
     }
 
 
+MEASURES = ("true", "captured")
+"""Where the fit's physics stage reads the body's responses (``measure_realisation``)."""
+
 FIT_POPULATION_SEED = 7919
 """Population of the physics stage's beetles: distinct from the characterisation's (seed 0)."""
 
@@ -353,26 +356,36 @@ def measure_realisation(
     beetles: int,
     seed: int,
     executor=None,
+    measure: str = "true",
 ) -> tuple[dict, float, dict]:
     """How the physics realises commanded responses, on fit-only beetles.
 
     Turning: E[physics angle | commanded angle] as an odd cubic, least squares over every
     stimulus of both antennae (the body is mirror-symmetric), plus the residual scatter. Large
     commands realise less (the body saturates), so a curve, not one ratio. Elytra: the ratio of
-    mean physics to mean commanded speed gain.
+    mean physics to mean commanded speed gain. ``measure`` is where the physics is read: the
+    body's true poses (``true``), or the motion capture's filtered trajectory as the paper read
+    its own (``captured``, ``protocol.capture``; 2.5), whose lag and lost frames the realisation
+    then holds.
     """
+    if measure not in MEASURES:
+        raise ValueError(f"measure must be one of {MEASURES}, got {measure!r}")
     from beetle_sim.beetle import Beetle
     from beetle_sim.characterization import run_characterization
 
     beetle = Beetle(population_seed=FIT_POPULATION_SEED, params=params, drive_map=drive_map)
     run = run_characterization(replace(protocol, beetles=beetles), beetle, FIT_POPULATION_SEED, seed, executor)
-    physics, commanded = np.array(run.angle_deg), np.array(run.commanded_angle_deg)
+    captured = measure == "captured"
+    physics = np.array(run.captured_angle_deg if captured else run.angle_deg)
+    commanded = np.array(run.commanded_angle_deg)
     design = np.stack([commanded, commanded * np.abs(commanded), commanded**3], axis=1)
     coefficients, *_ = np.linalg.lstsq(design, physics, rcond=None)
     curve = {"coefficients": [float(c) for c in coefficients]}
     curve["residual_sd_deg"] = float(np.std(physics - realise(commanded, curve), ddof=3))
-    elytra = float(np.mean(run.elytra_gain_mm_s) / np.mean(run.commanded_elytra_gain_mm_s))
-    return curve, elytra, {"beetles": beetles, "stimuli": len(physics), "simulated_s": run.simulated_s}
+    gains = run.captured_elytra_gain_mm_s if captured else run.elytra_gain_mm_s
+    elytra = float(np.mean(gains) / np.mean(run.commanded_elytra_gain_mm_s))
+    stage = {"beetles": beetles, "stimuli": len(physics), "simulated_s": run.simulated_s, "measure": measure}
+    return curve, elytra, stage
 
 
 def fit_with_physics(
@@ -384,6 +397,7 @@ def fit_with_physics(
     seed: int = 0,
     executor=None,
     rounds: int = 2,
+    measure: str = "true",
 ) -> tuple[ResponseParams, dict]:
     """Fit at the model level, then ``rounds`` times: measure the body's realisation on the
     physics with the current parameters and refit, so that the physics, not the command, matches
@@ -393,7 +407,9 @@ def fit_with_physics(
     fitted, report = fit_response(params, protocol, beetles, seed)
     history = [{"negative_log_likelihood": report["negative_log_likelihood"], "realisation": None}]
     for _ in range(rounds):
-        realisation, elytra, physics = measure_realisation(fitted, drive_map, protocol, physics_beetles, seed, executor)
+        realisation, elytra, physics = measure_realisation(
+            fitted, drive_map, protocol, physics_beetles, seed, executor, measure
+        )
         fitted, report = fit_response(params, protocol, beetles, seed, realisation, elytra)
         history.append(
             {

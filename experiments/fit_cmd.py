@@ -11,7 +11,7 @@ import json
 
 from beetle_sim.drive_map import load_drive_map
 from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, add_seed, add_workers, executor, output_file
-from beetle_sim.fit import fit_with_physics, fitted_values
+from beetle_sim.fit import MEASURES, fit_with_physics, fitted_values
 from beetle_sim.model_files import assets_dir
 
 
@@ -19,6 +19,14 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("fit", parents=[common], help="fit the response model to Table S1 (assets/response_fit.json)")
     p.add_argument("--beetles", type=int, default=400, help="Monte-Carlo beetles of the likelihood")
     p.add_argument("--physics-beetles", type=int, default=48, help="beetles of the physics realisation stage")
+    p.add_argument(
+        "--measure",
+        choices=MEASURES,
+        default="true",
+        help="read the physics stage's responses from the body's true poses (the installed fit) or through the "
+        "motion capture's filtered trajectory, as the paper measured Table S1 and Fig. 1F (2.5); a fit of "
+        "another measure changes every profile built on it, so the calibration's bank must be simulated again",
+    )
     add_seed(p)
     add_workers(p)
     p.add_argument("--out", type=output_file, default=None, help="file to write (default: the assets file)")
@@ -32,7 +40,12 @@ def run_fit(args: argparse.Namespace) -> dict:
     out = args.out or assets_dir() / "response_fit.json"
     with executor(args) as ex:
         params, report = fit_with_physics(
-            load_drive_map(), beetles=args.beetles, physics_beetles=args.physics_beetles, seed=args.seed, executor=ex
+            load_drive_map(),
+            beetles=args.beetles,
+            physics_beetles=args.physics_beetles,
+            seed=args.seed,
+            executor=ex,
+            measure=args.measure,
         )
     out.write_text(json.dumps({"fitted": fitted_values(params), "report": report}, indent=1) + "\n")
     print("fit to Table S1 (simulated method of moments; see beetle_sim/fit.py for the likelihood)")
@@ -51,5 +64,6 @@ def run_fit(args: argparse.Namespace) -> dict:
         f"body realisation: physics = {a:.3f} x + {b:.2e} x|x| + {c:.2e} x^3 of the commanded angle x "
         f"(scatter {curve['residual_sd_deg']:.2f} deg); elytra gain ratio {report['elytra_realisation']:.3f}"
     )
+    print(f"physics stage read from the {'true poses' if args.measure == 'true' else 'motion capture'}")
     print(f"wrote {out}")
     return {"fitted": fitted_values(params), "report": report, "path": str(out)}

@@ -225,6 +225,32 @@ def test_fit_regenerates_its_file_and_reports_each_cell(tmp_path, capsys):
     assert load_response_params(out).yaw_rate_deg_s == tuple(tuple(r) for r in result["fitted"]["yaw_rate_deg_s"])
 
 
+def test_the_fits_physics_stage_reads_the_measure_it_is_given(monkeypatch):
+    """``fit --measure captured`` realises the command through the capture's readings of the same
+    run, ``true`` through the body's; any other measure is refused by name."""
+    import beetle_sim.characterization as characterization
+    from beetle_sim.characterization import CharacterizationResult
+    from beetle_sim.fit import measure_realisation, realise
+
+    commanded = np.linspace(-40.0, 40.0, 41)
+    run = CharacterizationResult(
+        angle_deg=list(1.1 * commanded),
+        captured_angle_deg=list(0.9 * commanded),
+        commanded_angle_deg=list(commanded),
+        elytra_gain_mm_s=[40.0, 44.0],
+        captured_elytra_gain_mm_s=[30.0, 33.0],
+        commanded_elytra_gain_mm_s=[50.0, 55.0],
+    )
+    monkeypatch.setattr(characterization, "run_characterization", lambda *args, **kwargs: run)
+    params, protocol = load_response_params(profile="s1"), CharacterizationProtocol()
+    for measure, slope, elytra in (("true", 1.1, 0.8), ("captured", 0.9, 0.6)):
+        curve, ratio, stage = measure_realisation(params, None, protocol, 1, 0, measure=measure)
+        assert np.allclose(realise(commanded, curve), slope * commanded) and ratio == pytest.approx(elytra)
+        assert stage["measure"] == measure
+    with pytest.raises(ValueError, match=r"measure must be one of .*'filtered'"):
+        measure_realisation(params, None, protocol, 1, 0, measure="filtered")
+
+
 def test_profile_tells_which_wander_table_s1_allows(tmp_path, capsys):
     out = tmp_path / "profile"
     main(["profile", "--param", "wander_yaw_sd_deg_s=0,24", "--beetles", "100", "--out", str(out), "--json"])
