@@ -1,5 +1,5 @@
-"""The default sweep's Kp 0.5 responses read two ways: through the motion capture, as its records
-(and the paper) read them, and from the body's true poses:
+"""The default sweep's Kp 0.5 responses read through the motion capture, as its records (and the
+paper) read them, and from the body's true poses:
 
     .venv/bin/python tools/capture_split.py [--profile P] [--backend B] [--seed S]
         [--fit FIT_FILE] [--set NAME=VALUE ...]
@@ -8,9 +8,11 @@ Runs the replication protocol (19 beetles x 12 trials, the sweep's design and se
 process, as ``beetle-sim sweep --workers 1`` does, and prints over the analysed Kp 0.5
 navigations: the success, the unilateral exclusions, Table S1 as every report scores it, the
 elytra gain as the records give it, and both gains and the untrimmed turning means per bin on
-the true and the captured trajectories. ``--fit`` puts another fit file's fitted values
-(``beetle-sim fit --out``) on top of the profile, which is otherwise built on the installed
-fit; ``--set`` overrides any model field (numbers only). Writes nothing.
+the true and the captured trajectories, and on the captured one read as if its 0.1 s average
+were centred on each frame (an offline analysis could centre it; the paper does not say).
+``--fit`` puts another fit file's fitted values (``beetle-sim fit --out``) on top of the
+profile, which is otherwise built on the installed fit; ``--set`` overrides any model field
+(numbers only). Writes nothing.
 """
 
 from __future__ import annotations
@@ -25,12 +27,16 @@ from beetle_sim.experiments import protocol
 from beetle_sim.experiments.protocol import ELYTRA_WINDOW_S, TURN_WINDOW_S, SweepConfig, TrialBatch, design
 from beetle_sim.experiments.responses import TABLE_S1_KP, elytra_gain, navigation_table_s1, table_s1_match
 
+CENTRED_SHIFT = 4
+"""Frames a 10-frame trailing average lags a centred one by (rounded down from 4.5)."""
+
 
 def _readings(info: dict) -> dict:
     """The record's two response measures on the true and on the captured trajectory."""
     out = {}
-    for name, key in (("true", "true_trajectory"), ("captured", "trajectory")):
-        traj = info[key]
+    centred = info["trajectory"].copy()  # the same average centred on each frame: 4 frames earlier
+    centred[:-CENTRED_SHIFT, 1:] = centred[CENTRED_SHIFT:, 1:]
+    for name, traj in (("true", info["true_trajectory"]), ("captured", info["trajectory"]), ("centred", centred)):
         onsets = {kind: [s["time_s"] for s in info["stimuli"] if s["kind"] == kind] for kind in ("antenna", "elytra")}
         out[name] = {
             "angles": capture_turning_angles(traj[:, 0], np.unwrap(traj[:, 3]), onsets["antenna"], TURN_WINDOW_S),
@@ -84,12 +90,12 @@ def main() -> None:
     print(f"Table S1 in the navigations: {table_s1_match(navigation_table_s1(records))}")
     print(f"elytra gain (records): {elytra_gain(records)}")
     chosen = [(r, m) for r, m, a in zip(records, readings, analysed, strict=True) if a and r["kp"] == TABLE_S1_KP]
-    for name in ("true", "captured"):
+    for name in ("true", "captured", "centred"):
         gains = [g for _, m in chosen for g in m[name]["gains"]]
         print(f"{name:>9}: elytra gain {np.mean(gains):.1f} mm/s (n {len(gains)})")
     sides = np.array([s for r, _ in chosen for s in r["turn_sides"]])
     freqs = np.array([f for r, _ in chosen for f in r["frequencies_hz"][: len(r["turn_sides"])]])
-    for name in ("true", "captured"):
+    for name in ("true", "captured", "centred"):
         angles = np.array([a for r, m in chosen for a in m[name]["angles"][: len(r["turn_sides"])]])
         means = []
         for side in ("left", "right"):
