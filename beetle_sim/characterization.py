@@ -73,6 +73,8 @@ class CharacterizationProtocol:
     """The integer fields' ranges (the command line checks its flags against them)."""
 
     def __post_init__(self) -> None:
+        if not isinstance(self.capture, MocapParams):
+            raise TypeError(f"CharacterizationProtocol.capture must be a MocapParams, got {self.capture!r}")
         for name, (low, high) in self.LIMITS.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:

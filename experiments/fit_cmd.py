@@ -24,7 +24,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         choices=MEASURES,
         default="true",
         help="read the physics stage's responses from the body's true poses (the installed fit) or through the "
-        "motion capture's filtered trajectory, as the paper measured Table S1 and Fig. 1F (2.5); a fit of "
+        "default motion capture's filtered trajectory, as the paper measured Table S1 and Fig. 1F (2.5); a fit of "
         "another measure changes every profile built on it, so the calibration's bank must be simulated again",
     )
     add_seed(p)

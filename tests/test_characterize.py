@@ -249,6 +249,8 @@ def test_the_fits_physics_stage_reads_the_measure_it_is_given(monkeypatch):
         assert stage["measure"] == measure
     with pytest.raises(ValueError, match=r"measure must be one of .*'filtered'"):
         measure_realisation(params, None, protocol, 1, 0, measure="filtered")
+    with pytest.raises(TypeError, match=r"CharacterizationProtocol\.capture must be a MocapParams, got 0\.1"):
+        CharacterizationProtocol(capture=0.1)
 
 
 def test_profile_tells_which_wander_table_s1_allows(tmp_path, capsys):
