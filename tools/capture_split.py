@@ -24,20 +24,22 @@ import numpy as np
 
 from beetle_sim.characterization import FREQUENCY_BINS_HZ, capture_speed_gains, capture_turning_angles
 from beetle_sim.experiments import protocol
-from beetle_sim.experiments.protocol import ELYTRA_WINDOW_S, TURN_WINDOW_S, SweepConfig, TrialBatch, design
+from beetle_sim.experiments.protocol import ELYTRA_WINDOW_S, TURN_WINDOW_S, SweepConfig, design
 from beetle_sim.experiments.responses import TABLE_S1_KP, elytra_gain, navigation_table_s1, table_s1_match
+from beetle_sim.experiments.sweep import run_chunk
+from beetle_sim.response import ResponseParams
 
 CENTRED_SHIFT = 4
 """Frames a 10-frame trailing average lags a centred one by (rounded down from 4.5)."""
 
 
 def _readings(info: dict) -> dict:
-    """The record's two response measures on the true and on the captured trajectory."""
+    """The record's two response measures on the true, the captured and the centred trajectory."""
     out = {}
     centred = info["trajectory"].copy()  # the same average centred on each frame: 4 frames earlier
     centred[:-CENTRED_SHIFT, 1:] = centred[CENTRED_SHIFT:, 1:]
+    onsets = {kind: [s["time_s"] for s in info["stimuli"] if s["kind"] == kind] for kind in ("antenna", "elytra")}
     for name, traj in (("true", info["true_trajectory"]), ("captured", info["trajectory"]), ("centred", centred)):
-        onsets = {kind: [s["time_s"] for s in info["stimuli"] if s["kind"] == kind] for kind in ("antenna", "elytra")}
         out[name] = {
             "angles": capture_turning_angles(traj[:, 0], np.unwrap(traj[:, 3]), onsets["antenna"], TURN_WINDOW_S),
             "gains": capture_speed_gains(traj[:, 0], traj[:, 1:3], onsets["elytra"], ELYTRA_WINDOW_S),
@@ -56,11 +58,8 @@ def main() -> None:
     overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
     if args.fit:
         fitted = json.loads(open(args.fit).read())["fitted"]
-        overrides.update(
-            yaw_rate_deg_s=tuple(tuple(r) for r in fitted["yaw_rate_deg_s"]),
-            gain_log_sd=tuple(fitted["gain_log_sd"]),
-            elytra_gain_mm_s=fitted["elytra_gain_mm_s"],
-        )
+        fit = ResponseParams().with_fit(fitted)  # every fitted field, checked and frozen as a fit file's are
+        overrides.update({name: getattr(fit, name) for name in fitted})
     config = SweepConfig(backend=args.backend, profile=args.profile, response_overrides=overrides, seed=args.seed)
 
     readings = []
@@ -71,15 +70,12 @@ def main() -> None:
         return metrics(info, path)
 
     protocol.trial_metrics = trial_metrics
-    batch = TrialBatch(config, slots=config.beetles, threads=2 if args.backend == "physics" else None)
-    work: dict[int, list] = {}
-    for spec in design(config):
-        work.setdefault(spec.beetle, []).append(spec)
-    try:
-        records = list(batch.records([(specs, None) for specs in work.values()]))
+    specs = design(config)
+    work = [([s for s in specs if s.beetle == b], None) for b in range(config.beetles)]
+    try:  # as one sweep chunk of every beetle, the physics bodies on both cores
+        records = list(run_chunk((config, work, 2 if args.backend == "physics" else 1)))
     finally:
         protocol.trial_metrics = metrics
-        batch.close()
 
     analysed = [not r["excluded"] for r in records]
     print(
