@@ -17,8 +17,11 @@ import mujoco
 from beetle_sim.body import build_beetle_spec, build_scene_spec
 
 MODEL_FILES = {"beetle.xml": build_beetle_spec, "scene.xml": build_scene_spec}
-SIMULATION_FILES = ("beetle.xml", "scene.xml", "drive_map.json", "response_fit.json")
-"""The assets every simulation loads (the body, its drive map and the response fit). A run's
+FIT_FILES = ("response_fit.json", "response_fit_captured.json")
+"""The response fits a profile can build on, in the order of ``fit.MEASURES`` (``beetle-sim fit
+--measure true`` and ``captured``)."""
+SIMULATION_FILES = ("beetle.xml", "scene.xml", "drive_map.json", *FIT_FILES)
+"""The assets every simulation loads (the body, its drive map and the response fits). A run's
 digest takes these and its own profile's values; the paper's tables and the calibration targets
 are read by the analysis, not the simulation, and a policy enters by its file's hash."""
 

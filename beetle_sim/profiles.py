@@ -4,14 +4,20 @@ A profile's values are ``ResponseParams`` fields (the beetle) or ``MocapParams``
 motion capture failed: ``mislabel_fraction``); ``split_overrides`` sorts a flat dict of them, so a
 sweep's ``--set``, a calibration draw and a profile name either kind the same way.
 
-- ``s1``: the response model fitted to Table S1 and the response figures (``beetle-sim fit``),
-  with the issue-12 mechanisms off: a beetle that walks steadily and always answers.
+- ``s1``: the response model fitted to Table S1 and the response figures (``beetle-sim fit``,
+  ``assets/response_fit.json``: the responses read from the body's true poses), with the issue-12
+  mechanisms off: a beetle that walks steadily and always answers.
 - ``prior``: ``s1`` plus the stop-and-go, immobility and failing-response mechanisms at the
   medians of their literature brackets (``assets/profiles/prior.json``, a source per value). Of
   Table S2 only one relation went into it (speed grows with stimuli per second, behind
   ``rest_activity``'s bracket; declared in its ``saw``), so its sweep predicts the table's cells.
 - ``calibrated``: the posterior point estimate of the behaviour calibration
   (``assets/profiles/calibrated.json``, written by that calibration with the data it saw).
+
+A profile names the fit it is built on (its file's ``fit``, default ``response_fit.json``):
+``prior`` and ``calibrated`` build on ``response_fit_captured.json``, the same fit with its
+physics stage read through the motion capture's filtered trajectory, as the paper measured
+Table S1 and Fig. 1F (2.5; ``beetle-sim fit --measure captured``).
 
 Every report names the profile that ran and what it saw (``Profile.describe``).
 """
@@ -24,12 +30,14 @@ import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from beetle_sim.model_files import assets_dir
+from beetle_sim.model_files import FIT_FILES, assets_dir
 
 PROFILES = ("s1", "prior", "calibrated")
 DEFAULT_PROFILE = "calibrated"
 """The beetle every builder makes unless told otherwise (issue 12: ``calibrated`` is the default)."""
 S1_SAW = ("Table S1", "Fig. 1D (rise)", "Fig. 1F (elytra gain)")
+DEFAULT_FIT = "response_fit.json"
+"""The fit a profile builds on unless its file names another (``s1``'s)."""
 
 
 @dataclass(frozen=True)
@@ -41,9 +49,11 @@ class Profile:
     """MocapParams values on top of its defaults."""
     saw: tuple[str, ...]
     """The data the profile's numbers were fitted to."""
+    fit: str = DEFAULT_FIT
+    """The fit file in ``assets/`` its response parameters start from."""
 
     def describe(self) -> str:
-        return f"profile `{self.name}` (saw: {', '.join(self.saw)})"
+        return f"profile `{self.name}` on `{self.fit}` (saw: {', '.join(self.saw)})"
 
 
 def _check_name(name: str) -> None:
@@ -64,13 +74,16 @@ def load_profile(name: str = DEFAULT_PROFILE) -> Profile:
         data = json.loads(path.read_text())
         values = {key: float(entry["value"]) for key, entry in data["params"].items()}
         saw = tuple(str(s) for s in data["saw"])
+        fit = data.get("fit", DEFAULT_FIT)
+        if fit not in FIT_FILES:
+            raise ValueError(f"fit must be one of {', '.join(FIT_FILES)}, got {fit!r}")
     except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as err:
         raise ValueError(f"{str(path)!r} is not a beetle-sim profile (params.*.value, saw): {err!r}") from err
     try:
         overrides, capture = split_overrides(values)
     except ValueError as err:
         raise ValueError(f"{str(path)!r}: {err}") from None
-    return Profile(name, overrides, capture, saw)
+    return Profile(name, overrides, capture, saw, fit)
 
 
 def posterior_path(name: str) -> Path:

@@ -169,8 +169,9 @@ class ResponseParams:
     time in dry air (Pielou & Gunn 1940)."""
     run_tau_s: float = 3.0
     """Decay time of the run a stimulus starts ("forward runs", 3.3): the beetle's activity falls
-    from 1 towards ``rest_activity`` as exp(-t / run_tau_s). Bracket 1-10 s: cockroach runs of
-    15.6-25.6 cm at 3.9-5.6 cm/s, i.e. ~3-6 s (Erickson et al. 2015)."""
+    from 1 towards ``rest_activity`` as exp(-t / run_tau_s). Bracket 0.2-10 s: cockroach runs of
+    15.6-25.6 cm at 3.9-5.6 cm/s, i.e. ~3-6 s (Erickson et al. 2015), down to a run that ends with
+    the stimulus train, as Table S2's ~29 mm per stimulus allows (literature.md)."""
     freeze_rate_per_s: float = 0.0
     """Hazard of a death-feigning-like immobility bout (0: none). Bracket 0-1/60 per s:
     tenebrionid feigning (Miyatake et al. 2004), cockroach immobility with and without
@@ -358,12 +359,14 @@ def graded_rate(knots_hz, rates, frequency_hz) -> np.ndarray:
 
 
 def load_response_params(path: str | Path | None = None, profile: str | None = None, **overrides) -> ResponseParams:
-    """Assumptions plus the fitted values in ``path`` (default ``assets/response_fit.json``), the
-    ``profile``'s values on top (``beetle_sim.profiles``; default ``s1``: none), then ``overrides``."""
+    """Assumptions plus the fitted values in ``path`` (default: the fit in ``assets/`` the profile
+    builds on, ``response_fit.json`` or ``response_fit_captured.json``), the ``profile``'s values
+    on top (``beetle_sim.profiles``; default ``calibrated``), then ``overrides``."""
     from beetle_sim.model_files import assets_dir
     from beetle_sim.profiles import DEFAULT_PROFILE, load_profile
 
-    path = Path(path) if path is not None else assets_dir() / "response_fit.json"
+    chosen = load_profile(profile or DEFAULT_PROFILE)
+    path = Path(path) if path is not None else assets_dir() / chosen.fit
     if not path.is_file():
         raise FileNotFoundError(f"fitted response parameters {str(path)!r} not found (regenerate: beetle-sim fit)")
     try:
@@ -374,8 +377,7 @@ def load_response_params(path: str | Path | None = None, profile: str | None = N
     unknown = set(overrides) - {f.name for f in fields(ResponseParams)}
     if unknown:
         raise ValueError(f"unknown ResponseParams fields {sorted(unknown)}")
-    chosen = load_profile(profile or DEFAULT_PROFILE).overrides
-    return replace(params, **{**chosen, **overrides})
+    return replace(params, **{**chosen.overrides, **overrides})
 
 
 def lognormal_unit(rng: np.random.Generator, log_sd: float, size=None) -> np.ndarray:

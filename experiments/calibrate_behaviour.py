@@ -40,7 +40,7 @@ from beetle_sim.experiments.options import add_seed, add_workers, bounded_int, e
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig, design
 from beetle_sim.experiments.sweep import exclusive
 from beetle_sim.model_files import assets_dir
-from beetle_sim.profiles import posterior_path
+from beetle_sim.profiles import DEFAULT_FIT, posterior_path
 from beetle_sim.reference import load_table_s1
 
 CALIBRATED = (
@@ -705,10 +705,12 @@ def run(args: argparse.Namespace) -> dict:
                 "high": float(np.percentile(finite, 95)) if len(finite) else math.nan,
             }
         )
+    prior = json.loads((assets_dir() / "profiles" / "prior.json").read_text())
     profile = {
         "profile": "calibrated",
         "description": "The final posterior's median of the behaviour parameters (beetle-sim calibrate-behaviour), "
-        "on top of the prior profile's other values.",
+        "on top of the prior profile's other values and its fit.",
+        "fit": prior.get("fit", DEFAULT_FIT),
         "saw": list(SAW),
         "bank": {
             "draws": len(bank),
@@ -719,7 +721,7 @@ def run(args: argparse.Namespace) -> dict:
             "calibrated": list(params),
         },
         "params": {
-            **json.loads((assets_dir() / "profiles" / "prior.json").read_text())["params"],
+            **prior["params"],
             **{n: {"value": v, "source": "final posterior median (calibrate-behaviour)"} for n, v in estimate.items()},
         },
     }

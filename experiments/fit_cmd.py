@@ -12,24 +12,29 @@ import json
 from beetle_sim.drive_map import load_drive_map
 from beetle_sim.experiments.options import MAX_MONTE_CARLO_BEETLES, add_seed, add_workers, executor, output_file
 from beetle_sim.fit import MEASURES, fit_with_physics, fitted_values
-from beetle_sim.model_files import assets_dir
+from beetle_sim.model_files import FIT_FILES, assets_dir
 
 
 def register(sub, common: argparse.ArgumentParser) -> None:
-    p = sub.add_parser("fit", parents=[common], help="fit the response model to Table S1 (assets/response_fit.json)")
+    p = sub.add_parser(
+        "fit",
+        parents=[common],
+        help="fit the response model to Table S1 (assets/response_fit.json; --measure captured: its _captured twin)",
+    )
     p.add_argument("--beetles", type=int, default=400, help="Monte-Carlo beetles of the likelihood")
     p.add_argument("--physics-beetles", type=int, default=48, help="beetles of the physics realisation stage")
     p.add_argument(
         "--measure",
         choices=MEASURES,
         default="true",
-        help="read the physics stage's responses from the body's true poses (the installed fit) or through the "
-        "default motion capture's filtered trajectory, as the paper measured Table S1 and Fig. 1F (2.5); a fit of "
-        "another measure changes every profile built on it, so the calibration's bank must be simulated again",
+        help="read the physics stage's responses from the body's true poses (assets/response_fit.json, the s1 "
+        "profile's fit) or through the default motion capture's filtered trajectory, as the paper measured Table S1 "
+        "and Fig. 1F (2.5; assets/response_fit_captured.json, the fit the prior and calibrated profiles build on); "
+        "a new fit changes every profile built on it, so the calibration's bank must be simulated again",
     )
     add_seed(p)
     add_workers(p)
-    p.add_argument("--out", type=output_file, default=None, help="file to write (default: the assets file)")
+    p.add_argument("--out", type=output_file, default=None, help="file to write (default: the measure's assets file)")
     p.set_defaults(run=run_fit)
 
 
@@ -37,7 +42,7 @@ def run_fit(args: argparse.Namespace) -> dict:
     for name, low, high in (("beetles", 10, MAX_MONTE_CARLO_BEETLES), ("physics_beetles", 1, 10_000)):
         if not low <= getattr(args, name) <= high:
             raise ValueError(f"--{name.replace('_', '-')} must be in [{low}, {high}], got {getattr(args, name)}")
-    out = args.out or assets_dir() / "response_fit.json"
+    out = args.out or assets_dir() / FIT_FILES[MEASURES.index(args.measure)]
     with executor(args) as ex:
         params, report = fit_with_physics(
             load_drive_map(),

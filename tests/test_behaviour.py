@@ -200,6 +200,36 @@ def test_s1_is_the_fit_alone_and_the_prior_sets_only_sourced_values_in_their_bra
     assert set(PROFILES) == {"s1", "prior", "calibrated"}
 
 
+def test_a_profile_builds_on_the_fit_its_file_names_and_another_is_refused(tmp_path, monkeypatch):
+    """``s1`` (and a profile file naming no fit: the ninth bank's ``calibrated``) starts from
+    ``response_fit.json``; ``prior`` names ``response_fit_captured.json``, the fit read through the
+    motion capture, and its values go on top of that; a name outside ``FIT_FILES`` is refused."""
+    import shutil
+
+    import beetle_sim.profiles as profiles
+    from beetle_sim.model_files import FIT_FILES
+
+    fits = {name: json.loads((assets_dir() / name).read_text())["fitted"] for name in FIT_FILES}
+    assert fits["response_fit.json"]["elytra_gain_mm_s"] != fits["response_fit_captured.json"]["elytra_gain_mm_s"]
+    prior = load_profile("prior")
+    assert load_profile("s1").fit == "response_fit.json" and prior.fit == "response_fit_captured.json"
+    assert "on `response_fit_captured.json`" in prior.describe()
+    built = replace(ResponseParams().with_fit(fits["response_fit_captured.json"]), **prior.overrides)
+    assert load_response_params(profile="prior") == built
+    calibrated = json.loads((assets_dir() / "profiles" / "calibrated.json").read_text())
+    fit = calibrated.get("fit", "response_fit.json")
+    assert load_profile("calibrated").fit == fit
+    assert load_response_params(profile="calibrated").elytra_gain_mm_s == fits[fit]["elytra_gain_mm_s"]
+    copy = tmp_path / "assets"
+    shutil.copytree(assets_dir() / "profiles", copy / "profiles")
+    data = json.loads((copy / "profiles" / "prior.json").read_text())
+    (copy / "profiles" / "prior.json").write_text(json.dumps({**data, "fit": "response_fit_v2.json"}))
+    monkeypatch.setattr(profiles, "assets_dir", lambda: copy)
+    allowed = r"fit must be one of response_fit\.json, response_fit_captured\.json, got 'response_fit_v2\.json'"
+    with pytest.raises(ValueError, match=allowed):
+        load_profile("prior")
+
+
 def test_model_parameters_are_sorted_into_the_beetle_and_its_capture_or_refused_by_name():
     assert split_overrides({"yaw_rate_scale": 1.2, "mislabel_fraction": 0.3}) == (
         {"yaw_rate_scale": 1.2},

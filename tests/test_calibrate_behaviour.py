@@ -9,6 +9,7 @@ import pytest
 from beetle_sim import jsonio
 from beetle_sim.experiments import calibrate_behaviour as cb
 from beetle_sim.experiments.cli import main
+from beetle_sim.model_files import assets_dir
 
 
 def test_the_declared_data_are_the_statistics_a_simulation_gives():
@@ -121,6 +122,7 @@ def _small_calibration(
     assert len(bank) == 10 * rounds
     profile = json.loads((out / "calibrated.json").read_text())
     assert profile["profile"] == "calibrated" and "Table S2 (all nine cells)" in profile["saw"]
+    assert profile["fit"] == json.loads((assets_dir() / "profiles" / "prior.json").read_text())["fit"]  # the prior's
     assert profile["bank"]["rounds"] == rounds
     posterior = (out / "posterior_samples.csv").read_text().splitlines()  # what --install ships
     assert posterior[0].split(",") == list(params) and len(posterior) > 1

@@ -174,8 +174,9 @@ def test_sweep_writes_every_output(small_sweep):
     ):
         assert (out / name).stat().st_size > 0, name
     report = (out / "report.md").read_text()
-    assert load_profile("calibrated").describe() in report  # the default profile, named with what it saw
-    assert "profile `calibrated` (saw: Table S1" in report and "Table S2 (all nine cells)" in report
+    assert load_profile("calibrated").describe() in report  # the default profile, its fit and what it saw
+    assert f"profile `calibrated` on `{load_profile('calibrated').fit}` (saw: Table S1" in report
+    assert "Table S2 (all nine cells)" in report
     assert "Assumed parameters" in report and "## The responses inside the navigations" in report
     records = [r for f in sorted((out / "records").glob("*.jsonl")) for r in read_records(f)]
     for outcome, c in outcome_counts(records).items():
