@@ -152,7 +152,7 @@ def test_the_committed_parameters_reproduce_table_s1_on_beetles_the_fit_never_sa
 def test_the_fits_emulated_turn_is_the_response_models_turn(side, frequency_hz, yaw_rate_scale):
     """The fit's closed-form turning angle is what the simulator's response model produces over
     the turn window for the same stimulus (no gain scatter, no wander, a fresh session), at the
-    fit's yaw rates and at the calibrated profile's scale of them."""
+    fit's yaw rates and scaled as a calibration scales them (1.42, the ninth bank's)."""
     params = replace(
         load_response_params(profile="s1"),
         gain_log_sd=(0.0, 0.0),
