@@ -7,10 +7,11 @@ sweep's ``--set``, a calibration draw and a profile name either kind the same wa
 - ``s1``: the response model fitted to Table S1 and the response figures (``beetle-sim fit``,
   ``assets/response_fit.json``: the responses read from the body's true poses), with the issue-12
   mechanisms off: a beetle that walks steadily and always answers.
-- ``prior``: ``s1`` plus the stop-and-go, immobility and failing-response mechanisms at the
-  medians of their literature brackets (``assets/profiles/prior.json``, a source per value). Of
-  Table S2 only one relation went into it (speed grows with stimuli per second, behind
-  ``rest_activity``'s bracket; declared in its ``saw``), so its sweep predicts the table's cells.
+- ``prior``: ``s1``'s fit read through the motion capture, plus the stop-and-go, immobility and
+  failing-response mechanisms at the medians of their literature brackets
+  (``assets/profiles/prior.json``, a source per value). Of Table S2 only one relation went into
+  it (speed grows with stimuli per second, behind ``rest_activity``'s and ``run_tau_s``'s
+  brackets; declared in its ``saw``), so its sweep predicts the table's cells.
 - ``calibrated``: the posterior point estimate of the behaviour calibration
   (``assets/profiles/calibrated.json``, written by that calibration with the data it saw).
 

@@ -201,7 +201,7 @@ def test_s1_is_the_fit_alone_and_the_prior_sets_only_sourced_values_in_their_bra
 
 
 def test_a_profile_builds_on_the_fit_its_file_names_and_another_is_refused(tmp_path, monkeypatch):
-    """``s1`` (and a profile file naming no fit: the ninth bank's ``calibrated``) starts from
+    """``s1`` (and a profile file naming no fit, as the ninth bank's ``calibrated`` did) starts from
     ``response_fit.json``; ``prior`` names ``response_fit_captured.json``, the fit read through the
     motion capture, and its values go on top of that; a name outside ``FIT_FILES`` is refused."""
     import shutil
@@ -223,8 +223,10 @@ def test_a_profile_builds_on_the_fit_its_file_names_and_another_is_refused(tmp_p
     copy = tmp_path / "assets"
     shutil.copytree(assets_dir() / "profiles", copy / "profiles")
     data = json.loads((copy / "profiles" / "prior.json").read_text())
-    (copy / "profiles" / "prior.json").write_text(json.dumps({**data, "fit": "response_fit_v2.json"}))
     monkeypatch.setattr(profiles, "assets_dir", lambda: copy)
+    (copy / "profiles" / "prior.json").write_text(json.dumps({k: v for k, v in data.items() if k != "fit"}))
+    assert load_profile("prior").fit == "response_fit.json"
+    (copy / "profiles" / "prior.json").write_text(json.dumps({**data, "fit": "response_fit_v2.json"}))
     allowed = r"fit must be one of response_fit\.json, response_fit_captured\.json, got 'response_fit_v2\.json'"
     with pytest.raises(ValueError, match=allowed):
         load_profile("prior")

@@ -14,7 +14,7 @@ from beetle_sim.drive_map import load_drive_map
 from beetle_sim.envs.mocap import MocapParams
 from beetle_sim.experiments.cli import main
 from beetle_sim.fit import _emulate, _Emulation, cell_stats, emulated_angles, profile_likelihood, stored_realisation
-from beetle_sim.model_files import assets_dir
+from beetle_sim.model_files import FIT_FILES, assets_dir
 from beetle_sim.reference import load_table_s1
 from beetle_sim.response import load_response_params
 from beetle_sim.stimuli import AntennaStimulus
@@ -131,14 +131,16 @@ def test_the_captured_measures_are_the_true_ones_through_an_ideal_capture_and_la
     assert np.mean(runs[1].captured_elytra_gain_mm_s) < gains[0] - 3.0
 
 
-def test_the_committed_parameters_reproduce_table_s1_on_beetles_the_fit_never_saw():
-    """The committed response model, through the fit's emulation and the stored realisation
-    curve, recomputed here on a Monte-Carlo population of another seed: each Table S1 cell's mean
-    within 2 deg and SD within 25 %. Fails if the parameters, the emulation or the curve change."""
-    params = load_response_params(profile="s1")
-    realisation, _ = stored_realisation()
+@pytest.mark.parametrize("fit_file", FIT_FILES)
+def test_the_committed_parameters_reproduce_table_s1_on_beetles_the_fit_never_saw(fit_file):
+    """Each committed fit (true poses: ``s1``'s; through the capture: ``prior``'s and
+    ``calibrated``'s), through the fit's emulation and its own stored realisation curve,
+    recomputed here on a Monte-Carlo population of another seed: each Table S1 cell's mean within
+    2 deg and SD within 25 %. Fails if the parameters, the emulation or the curve change."""
+    params = load_response_params(assets_dir() / fit_file, profile="s1")  # the fit alone
+    realisation, _ = stored_realisation(assets_dir() / fit_file)
     protocol = CharacterizationProtocol()
-    fit_seed = json.loads((assets_dir() / "response_fit.json").read_text())["report"]["seed"]
+    fit_seed = json.loads((assets_dir() / fit_file).read_text())["report"]["seed"]
     emu = _emulate(params, protocol, beetles=400, seed=fit_seed + 2027)
     stats = cell_stats(emu.side, emu.bin, emulated_angles(params, emu, protocol, realisation), protocol.outlier_sd)
     for paper, (mean, sd) in zip(load_table_s1(), stats, strict=True):
