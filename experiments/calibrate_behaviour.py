@@ -40,7 +40,7 @@ from beetle_sim.experiments.options import add_seed, add_workers, bounded_int, e
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig, design
 from beetle_sim.experiments.sweep import exclusive
 from beetle_sim.model_files import assets_dir
-from beetle_sim.profiles import DEFAULT_FIT, posterior_path
+from beetle_sim.profiles import load_profile, posterior_path
 from beetle_sim.reference import load_table_s1
 
 CALIBRATED = (
@@ -710,7 +710,7 @@ def run(args: argparse.Namespace) -> dict:
         "profile": "calibrated",
         "description": "The final posterior's median of the behaviour parameters (beetle-sim calibrate-behaviour), "
         "on top of the prior profile's other values and its fit.",
-        "fit": prior.get("fit", DEFAULT_FIT),
+        "fit": load_profile("prior").fit,
         "saw": list(SAW),
         "bank": {
             "draws": len(bank),

@@ -170,10 +170,10 @@ def run(args: argparse.Namespace) -> dict:
     wall = time.perf_counter() - started
     rows = result.table_s1(protocol.outlier_sd)
     captured = result.table_s1(protocol.outlier_sd, captured=True)
-    gains = np.array(result.elytra_gain_mm_s)
-    elytra_gain = float(gains.mean()) if len(gains) else float("nan")
-    seen = np.array(result.captured_elytra_gain_mm_s)
-    captured_gain = float(seen.mean()) if len(seen) else float("nan")
+    gains = result.elytra_gain_mm_s
+    elytra_gain, captured_gain = (
+        float(np.mean(g)) if len(g) else float("nan") for g in (gains, result.captured_elytra_gain_mm_s)
+    )
 
     args.out.mkdir(parents=True, exist_ok=True)
     _write_csv(
