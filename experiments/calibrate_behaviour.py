@@ -3,7 +3,8 @@
 The simulator is the replication protocol (19 beetles x 12 trials, the P-controller) on the
 reduced backend with the ``prior`` profile and one draw of the calibrated parameters on top;
 each draw runs with its own trial seed and population, so the posterior averages over beetles.
-Priors are uniform over the literature brackets of ``assets/profiles/prior.json``. The data are
+Priors are uniform over the literature brackets of ``assets/profiles/prior.json``, or uniform in
+the logarithm where the entry says ``"prior": "log-uniform"`` (``run_tau_s``, bracketed 50-fold). The data are
 declared in ``assets/calibration_data.json`` (Table S1's moments from the Kp 0.5 navigations,
 all nine Table S2 cells, the exclusion counts, Fig. S5A's rise), each with its source.
 
@@ -30,6 +31,7 @@ import math
 import time
 import warnings
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -92,8 +94,14 @@ def calibrated_params(free: list[str] | tuple[str, ...] = ()) -> tuple[str, ...]
     return load_priors(names)[0]
 
 
-def load_priors(params: tuple[str, ...] = CALIBRATED) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-    """The calibrated parameters ``params`` and their literature brackets (uniform priors)."""
+PRIOR_SHAPES = ("uniform", "log-uniform")
+"""A calibrated parameter's prior over its bracket (its ``"prior"`` in ``prior.json``, default
+uniform): log-uniform for a scale bracketed over an order of magnitude or more, such as a time
+constant, so that its short values are drawn as densely as its long ones."""
+
+
+def _prior_entries(params: tuple[str, ...]) -> list[dict]:
+    """The ``prior.json`` entries of ``params``, each checked: a bracket, and a known prior shape."""
     path = assets_dir() / "profiles" / "prior.json"
     data = json.loads(path.read_text())["params"]
     unbracketed = [n for n in params if "bracket" not in data.get(n, {})]
@@ -103,9 +111,29 @@ def load_priors(params: tuple[str, ...] = CALIBRATED) -> tuple[tuple[str, ...], 
             f"calibrated parameter(s) {', '.join(unbracketed)} have no bracket in {str(path)!r}; "
             f"those with one: {', '.join(with_bracket)}"
         )
-    low = np.array([data[n]["bracket"][0] for n in params], dtype=float)
-    high = np.array([data[n]["bracket"][1] for n in params], dtype=float)
+    for n in params:
+        shape, (low, high) = data[n].get("prior", "uniform"), data[n]["bracket"]
+        if shape not in PRIOR_SHAPES:
+            raise ValueError(f"{str(path)!r}: {n}'s prior {shape!r} is not one of {', '.join(PRIOR_SHAPES)}")
+        if shape == "log-uniform" and not 0 < low < high:
+            raise ValueError(
+                f"{str(path)!r}: {n}'s log-uniform prior needs a bracket 0 < low < high, got {low}, {high}"
+            )
+    return [data[n] for n in params]
+
+
+def load_priors(params: tuple[str, ...] = CALIBRATED) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """The calibrated parameters ``params`` and their literature brackets (``prior_is_log`` says
+    which of the priors over them are log-uniform; the others are uniform)."""
+    entries = _prior_entries(tuple(params))
+    low = np.array([e["bracket"][0] for e in entries], dtype=float)
+    high = np.array([e["bracket"][1] for e in entries], dtype=float)
     return tuple(params), low, high
+
+
+def prior_is_log(params: tuple[str, ...] = CALIBRATED) -> np.ndarray:
+    """For each of ``params``, whether its prior is log-uniform over its bracket."""
+    return np.array([e.get("prior", "uniform") == "log-uniform" for e in _prior_entries(tuple(params))], dtype=bool)
 
 
 def load_targets(path: Path | None = None) -> list[dict]:
@@ -177,12 +205,17 @@ def simulate_unit(job: tuple[int, dict, int]) -> dict:
 
 def prior_draws(seed: int, count: int, params: tuple[str, ...] = CALIBRATED) -> list[dict]:
     """Draws 0..count-1 from the prior of ``params``; draw i depends on (seed, i) alone, so a
-    bank extends."""
+    bank extends. A log-uniform parameter takes the same uniform number as a uniform one would,
+    through its bracket's logarithm."""
     names, low, high = load_priors(params)
+    log = prior_is_log(params)
     out = []
     for i in range(count):
         u = np.random.default_rng([seed, i, 0xCA1B]).random(len(names))
-        out.append({n: float(v) for n, v in zip(names, low + u * (high - low), strict=True)})
+        linear = low + u * (high - low)
+        ends = np.log(np.where(log, low, 1.0)), np.log(np.where(log, high, 1.0))  # a uniform one may start at 0
+        logged = np.exp(ends[0] + u * (ends[1] - ends[0]))
+        out.append({n: float(v) for n, v in zip(names, np.where(log, logged, linear), strict=True)})
     return out
 
 
@@ -319,6 +352,59 @@ class _NoTracking:
         pass
 
 
+def sbi_prior(params: tuple[str, ...]):
+    """The prior of ``params`` as ``sbi`` takes it: sbi's ``BoxUniform`` when every one is uniform,
+    otherwise each parameter's own one-dimensional prior (``MultipleIndependent``), a log-uniform
+    one uniform over its bracket's logarithm."""
+    import torch
+    from sbi.utils import BoxUniform, MultipleIndependent
+    from torch.distributions import Distribution, Uniform, constraints
+
+    _, low, high = load_priors(params)
+    low32, high32 = torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32)
+    log = prior_is_log(params)
+    if not log.any():
+        return BoxUniform(low32, high32)
+
+    class LogUniform(Distribution):
+        """Uniform in the logarithm over [low, high), its density and support in the parameter's
+        own units (so a draw kept just under ``high`` in float32 stays inside)."""
+
+        arg_constraints: ClassVar[dict] = {}  # no parameter checks: the bracket is checked on loading
+
+        def __init__(self, lo, hi):
+            self.low, self.high, self.width = lo, hi, hi.log() - lo.log()
+            super().__init__(batch_shape=lo.shape, validate_args=False)
+
+        @constraints.dependent_property
+        def support(self):
+            return constraints.interval(self.low, self.high)
+
+        @property
+        def mean(self):
+            return (self.high - self.low) / self.width
+
+        @property
+        def variance(self):
+            return (self.high**2 - self.low**2) / (2 * self.width) - self.mean**2
+
+        def sample(self, sample_shape=()):
+            u = torch.rand(self._extended_shape(torch.Size(sample_shape)))
+            return torch.exp(self.low.log() + u * self.width)
+
+        def log_prob(self, value):
+            inside = (value >= self.low) & (value < self.high)
+            return torch.where(inside, -value.log() - self.width.log(), -math.inf)
+
+    dists = [
+        LogUniform(lo.reshape(1), hi.reshape(1))
+        if is_log
+        else Uniform(lo.reshape(1), hi.reshape(1), validate_args=False)
+        for lo, hi, is_log in zip(low32, high32, log, strict=True)
+    ]
+    return MultipleIndependent(dists, validate_args=False)
+
+
 def bank_round(row: dict) -> int:
     """The round a bank row was drawn in: 1, the prior; r >= 2, the posterior of rounds < r."""
     return int(row.get("round", 1))
@@ -337,7 +423,6 @@ def train_posterior(
     (``use_combined_loss``: it keeps the density from leaking out of the bounded prior)."""
     import torch
     from sbi.inference import NPE
-    from sbi.utils import BoxUniform
 
     names = [t["name"] for t in targets]
     theta, x = bank_matrices(bank, names)
@@ -345,10 +430,13 @@ def train_posterior(
     _, low, high = load_priors(bank_params(bank))
     torch.manual_seed(seed)
     low32, high32 = torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32)
-    prior = BoxUniform(low32, high32)
+    prior = sbi_prior(bank_params(bank))
     # The prior's density is zero at its upper bound (torch's Uniform): a draw that rounds onto
     # it in float32 would give the atomic loss an infinite term, so it is kept just inside.
-    theta32 = torch.minimum(torch.tensor(theta, dtype=torch.float32), torch.nextafter(high32, low32))
+    # A log-uniform parameter's density is the same in float32 at its lower bound: kept inside too.
+    theta32 = torch.tensor(theta, dtype=torch.float32).clamp(
+        torch.nextafter(low32, high32), torch.nextafter(high32, low32)
+    )
     inference = NPE(prior=prior, show_progress_bars=False, tracker=_NoTracking())
     for r in sorted(set(rounds.tolist())):  # the prior's rows first: sbi counts rounds as they come
         rows = torch.from_numpy(rounds == r)
@@ -514,6 +602,7 @@ def _pairs_figure(samples: np.ndarray, params: tuple[str, ...], out: Path) -> Pa
 
     plt = pyplot()
     _, low, high = load_priors(params)
+    log = prior_is_log(params)
     n = len(params)
     shown = samples[:500]  # enough to show each pair's shape, in a file of a few hundred kB
     fig = plt.figure(figsize=(1.3 * n, 1.3 * n))
@@ -522,14 +611,21 @@ def _pairs_figure(samples: np.ndarray, params: tuple[str, ...], out: Path) -> Pa
         for j in range(i + 1):
             ax = fig.add_subplot(grid[i, j])
             if i == j:
-                ax.hist(samples[:, i], bins=30, range=(low[i], high[i]), color="C0")
+                bins = np.geomspace(low[i], high[i], 31) if log[i] else np.linspace(low[i], high[i], 31)
+                ax.hist(samples[:, i], bins=bins, color="C0")
                 ax.set_yticks([])
             else:
                 ax.plot(shown[:, j], shown[:, i], ".", ms=1, alpha=0.3)
+                if log[i]:
+                    ax.set_yscale("log")
+                else:
+                    ax.yaxis.set_major_locator(MaxNLocator(3, prune="both"))
                 ax.set_ylim(low[i], high[i])
-                ax.yaxis.set_major_locator(MaxNLocator(3, prune="both"))
+            if log[j]:  # a log-uniform prior's axis in its logarithm, where that prior is flat
+                ax.set_xscale("log")
+            else:
+                ax.xaxis.set_major_locator(MaxNLocator(3, prune="both"))
             ax.set_xlim(low[j], high[j])
-            ax.xaxis.set_major_locator(MaxNLocator(3, prune="both"))
             ax.tick_params(labelsize=6, labelbottom=i == n - 1, labelleft=j == 0 and i > 0)
             if i == n - 1:
                 ax.set_xlabel(params[j], fontsize=7, rotation=20, ha="right")

@@ -29,6 +29,48 @@ def test_prior_draws_extend_and_stay_in_their_brackets():
         assert np.all((v >= low) & (v <= high))
 
 
+def test_a_log_uniform_prior_draws_and_weighs_its_bracket_uniformly_in_the_logarithm(tmp_path, monkeypatch):
+    """``run_tau_s`` (0.2-10 s) is drawn uniformly in its logarithm, so ln 5 / ln 50 = 41 % of its
+    draws are runs under 1 s (a uniform prior: 8 %); the others stay uniform; sbi's prior has the
+    same density; a shape outside ``PRIOR_SHAPES``, or a log bracket from 0, is refused by name."""
+    import shutil
+
+    from scipy import stats
+
+    log = cb.prior_is_log()
+    assert [n for n, is_log in zip(cb.CALIBRATED, log, strict=True) if is_log] == ["run_tau_s"]
+    names, low, high = cb.load_priors()
+    v = np.array([[d[n] for n in names] for d in cb.prior_draws(0, 2000)])
+    assert np.all((v >= low) & (v <= high))
+    unit = np.where(log, np.log(v / low) / np.log(high / low), (v - low) / (high - low))
+    assert all(stats.kstest(unit[:, k], "uniform").pvalue > 0.01 for k in range(len(names)))
+    assert abs(np.mean(v[:, names.index("run_tau_s")] < 1.0) - np.log(5) / np.log(50)) < 0.03
+    prior = cb.sbi_prior(names)
+    import torch
+
+    theta = torch.tensor(v[:5], dtype=torch.float32)
+    theta[:, names.index("run_tau_s")] = torch.tensor([0.3, 0.9, 2.0, 5.0, 9.0])
+    density = prior.log_prob(theta) + torch.log(theta[:, names.index("run_tau_s")])  # flat in log(tau)
+    assert torch.allclose(density, density[0], atol=1e-5)
+    assert torch.isinf(prior.log_prob(torch.cat([theta[:1, :2], torch.tensor([[0.1]]), theta[:1, 3:]], 1))).all()
+    # a bad prior entry is refused, naming the parameter, its value and what is allowed
+    assets = tmp_path / "assets"
+    shutil.copytree(assets_dir(), assets)
+    monkeypatch.setattr(cb, "assets_dir", lambda: assets)
+    path = assets / "profiles" / "prior.json"
+    data = json.loads(path.read_text())
+    data["params"]["run_tau_s"]["prior"] = "normal"
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="run_tau_s's prior 'normal' is not one of uniform, log-uniform"):
+        cb.prior_draws(0, 1)
+    data["params"]["run_tau_s"].update(prior="log-uniform", bracket=[0.0, 10.0])
+    path.write_text(json.dumps(data))
+    with pytest.raises(
+        ValueError, match=r"run_tau_s.s log-uniform prior needs a bracket 0 < low < high, got 0\.0, 10\.0"
+    ):
+        cb.load_priors()
+
+
 def test_a_bank_cut_mid_line_resumes_and_a_bad_line_inside_is_refused(tmp_path):
     path = tmp_path / "bank.jsonl"
     path.write_text('{"index": 0, "theta": {}, "stats": {}}\n{"index": 1, "th')
