@@ -4,7 +4,7 @@ The simulator is the replication protocol (19 beetles x 12 trials, the P-control
 reduced backend with the ``prior`` profile and one draw of the calibrated parameters on top;
 each draw runs with its own trial seed and population, so the posterior averages over beetles.
 Priors are uniform over the literature brackets of ``assets/profiles/prior.json``, or uniform in
-the logarithm where the entry says ``"prior": "log-uniform"`` (``run_tau_s``, bracketed 50-fold). The data are
+their logarithm for the parameters ``--log-prior`` names. The data are
 declared in ``assets/calibration_data.json`` (Table S1's moments from the Kp 0.5 navigations,
 all nine Table S2 cells, the exclusion counts, Fig. S5A's rise), each with its source.
 
@@ -94,14 +94,9 @@ def calibrated_params(free: list[str] | tuple[str, ...] = ()) -> tuple[str, ...]
     return load_priors(names)[0]
 
 
-PRIOR_SHAPES = ("uniform", "log-uniform")
-"""A calibrated parameter's prior over its bracket (its ``"prior"`` in ``prior.json``, default
-uniform): log-uniform for a scale bracketed over an order of magnitude or more, such as a time
-constant, so that its short values are drawn as densely as its long ones."""
-
-
-def _prior_entries(params: tuple[str, ...]) -> list[dict]:
-    """The ``prior.json`` entries of ``params``, each checked: a bracket, and a known prior shape."""
+def load_priors(params: tuple[str, ...] = CALIBRATED) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """The calibrated parameters ``params`` and their literature brackets (the priors are uniform
+    over them, or uniform in the logarithm for the ``log_prior_params`` a bank names)."""
     path = assets_dir() / "profiles" / "prior.json"
     data = json.loads(path.read_text())["params"]
     unbracketed = [n for n in params if "bracket" not in data.get(n, {})]
@@ -111,29 +106,28 @@ def _prior_entries(params: tuple[str, ...]) -> list[dict]:
             f"calibrated parameter(s) {', '.join(unbracketed)} have no bracket in {str(path)!r}; "
             f"those with one: {', '.join(with_bracket)}"
         )
-    for n in params:
-        shape, (low, high) = data[n].get("prior", "uniform"), data[n]["bracket"]
-        if shape not in PRIOR_SHAPES:
-            raise ValueError(f"{str(path)!r}: {n}'s prior {shape!r} is not one of {', '.join(PRIOR_SHAPES)}")
-        if shape == "log-uniform" and not 0 < low < high:
-            raise ValueError(
-                f"{str(path)!r}: {n}'s log-uniform prior needs a bracket 0 < low < high, got {low}, {high}"
-            )
-    return [data[n] for n in params]
-
-
-def load_priors(params: tuple[str, ...] = CALIBRATED) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-    """The calibrated parameters ``params`` and their literature brackets (``prior_is_log`` says
-    which of the priors over them are log-uniform; the others are uniform)."""
-    entries = _prior_entries(tuple(params))
-    low = np.array([e["bracket"][0] for e in entries], dtype=float)
-    high = np.array([e["bracket"][1] for e in entries], dtype=float)
+    low = np.array([data[n]["bracket"][0] for n in params], dtype=float)
+    high = np.array([data[n]["bracket"][1] for n in params], dtype=float)
     return tuple(params), low, high
 
 
-def prior_is_log(params: tuple[str, ...] = CALIBRATED) -> np.ndarray:
-    """For each of ``params``, whether its prior is log-uniform over its bracket."""
-    return np.array([e.get("prior", "uniform") == "log-uniform" for e in _prior_entries(tuple(params))], dtype=bool)
+def log_prior_params(params: tuple[str, ...], log: list[str] | tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The calibrated parameters whose prior is uniform in the logarithm of their bracket
+    (``--log-prior``: for a scale bracketed over an order of magnitude or more, such as a time
+    constant, so that its short values are drawn as densely as its long ones), checked: each one
+    of ``params``, named once, with a bracket above zero. In ``params``' order."""
+    _, low, high = load_priors(params)
+    for n in log:
+        if n not in params:
+            raise ValueError(f"--log-prior {n} is not a calibrated parameter; they are: {', '.join(params)}")
+        if list(log).count(n) > 1:
+            raise ValueError(f"--log-prior must name a parameter once; got {n} again")
+        k = params.index(n)
+        if not 0 < low[k] < high[k]:
+            raise ValueError(
+                f"--log-prior {n}: its bracket is [{low[k]:g}, {high[k]:g}]; a log-uniform prior needs 0 < low < high"
+            )
+    return tuple(n for n in params if n in log)
 
 
 def load_targets(path: Path | None = None) -> list[dict]:
@@ -203,19 +197,19 @@ def simulate_unit(job: tuple[int, dict, int]) -> dict:
     return {"index": index, "theta": theta, "stats": statistics(simulate(config)), "config_digest": config.digest()}
 
 
-def prior_draws(seed: int, count: int, params: tuple[str, ...] = CALIBRATED) -> list[dict]:
-    """Draws 0..count-1 from the prior of ``params``; draw i depends on (seed, i) alone, so a
-    bank extends. A log-uniform parameter takes the same uniform number as a uniform one would,
-    through its bracket's logarithm."""
+def prior_draws(seed: int, count: int, params: tuple[str, ...] = CALIBRATED, log: tuple[str, ...] = ()) -> list[dict]:
+    """Draws 0..count-1 from the prior of ``params`` (log-uniform for those in ``log``); draw i
+    depends on (seed, i) alone, so a bank extends. A log-uniform parameter takes the same
+    uniform number a uniform one would, through its bracket's logarithm, so naming one leaves
+    every other parameter's draws as they were."""
     names, low, high = load_priors(params)
-    log = prior_is_log(params)
+    is_log = np.array([n in log for n in names], dtype=bool)
+    ends = np.log(np.where(is_log, low, 1.0)), np.log(np.where(is_log, high, 1.0))  # a uniform one may start at 0
     out = []
     for i in range(count):
         u = np.random.default_rng([seed, i, 0xCA1B]).random(len(names))
-        linear = low + u * (high - low)
-        ends = np.log(np.where(log, low, 1.0)), np.log(np.where(log, high, 1.0))  # a uniform one may start at 0
-        logged = np.exp(ends[0] + u * (ends[1] - ends[0]))
-        out.append({n: float(v) for n, v in zip(names, np.where(log, logged, linear), strict=True)})
+        values = np.where(is_log, np.exp(ends[0] + u * (ends[1] - ends[0])), low + u * (high - low))
+        out.append({n: float(v) for n, v in zip(names, values, strict=True)})
     return out
 
 
@@ -234,18 +228,46 @@ def read_bank(path: Path) -> list[dict]:
     return rows
 
 
+def bank_log_prior(bank: list[dict]) -> tuple[str, ...]:
+    """The parameters a bank drew log-uniformly (each row's ``log_prior``; none in a bank that
+    names none, as every bank before ``--log-prior`` existed)."""
+    return tuple(bank[0].get("log_prior", ())) if bank else ()
+
+
+def _with_log_prior(row: dict, log: tuple[str, ...]) -> dict:
+    return {**row, "log_prior": list(log)} if log else row
+
+
 def run_bank(
-    out: Path, draws: int, seed: int, beetles: int, ex, progress=None, params: tuple[str, ...] = CALIBRATED
+    out: Path,
+    draws: int,
+    seed: int,
+    beetles: int,
+    ex,
+    progress=None,
+    params: tuple[str, ...] = CALIBRATED,
+    log: tuple[str, ...] = (),
 ) -> list[dict]:
-    """Simulate the draws of ``params`` not yet in ``out/bank.jsonl``, appending each as it finishes."""
+    """Simulate the draws of ``params`` (log-uniform over ``log``) not yet in ``out/bank.jsonl``,
+    appending each as it finishes."""
     path = out / "bank.jsonl"
     done = read_bank(path)
-    for row in done:  # a bank resumes only under the simulator, and over the parameters, that began it
+    prior_rows = [r for r in done if bank_round(r) == 1]
+    expected = prior_draws(seed, max((r["index"] for r in prior_rows), default=-1) + 1, params, log)
+    for row in done:  # a bank resumes only under the simulator, and over the prior, that began it
         if tuple(row["theta"]) != tuple(params):
             raise ValueError(
                 f"{path}: draw {row['index']} calibrates {', '.join(row['theta'])}, not {', '.join(params)} "
                 "(another --free): give this bank a new --out"
             )
+        if tuple(row.get("log_prior", ())) != tuple(log):
+            then = ", ".join(row.get("log_prior", ())) or "none"
+            raise ValueError(
+                f"{path}: draw {row['index']} was drawn log-uniformly over {then}, not {', '.join(log) or 'none'} "
+                "(another --log-prior): give this bank a new --out"
+            )
+        if bank_round(row) == 1 and row["theta"] != expected[row["index"]]:
+            raise ValueError(f"{path}: draw {row['index']} is not prior draw {row['index']} of --seed {seed}")
         if row.get("config_digest") != draw_config(row["theta"], row["index"], beetles).digest():
             raise ValueError(
                 f"{path}: draw {row['index']} was simulated under another configuration (another --beetles, "
@@ -254,9 +276,10 @@ def run_bank(
             )
     path.write_text("".join(jsonio.dumps(r) + "\n" for r in done))  # drop a cut last line
     have = {r["index"] for r in done}
-    todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws, params)) if i not in have]
+    todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws, params, log)) if i not in have]
     with path.open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
+            row = _with_log_prior(row, log)
             jsonio.append_line(f, row)
             done.append(row)
             if progress:
@@ -268,7 +291,9 @@ ADOPT_REPLAYS = 3
 """Draws of an adopted bank simulated again before it is taken (``adopt_bank``)."""
 
 
-def adopt_bank(source: Path, out: Path, draws: int, seed: int, beetles: int, ex, params: tuple[str, ...]) -> dict:
+def adopt_bank(
+    source: Path, out: Path, draws: int, seed: int, beetles: int, ex, params: tuple[str, ...], log: tuple[str, ...] = ()
+) -> dict:
     """Take another bank's prior draws into ``out/bank.jsonl`` (``--adopt``): a bank simulated
     under other beetle-sim source (a later commit that changed a report or a docstring) is
     another configuration to ``run_bank``, which would simulate it afresh. It is taken only when
@@ -283,14 +308,17 @@ def adopt_bank(source: Path, out: Path, draws: int, seed: int, beetles: int, ex,
     rows = [r for r in read_bank(path) if bank_round(r) == 1 and r["index"] < draws]
     if not rows:
         raise ValueError(f"--adopt {path}: no prior draw with index below --draws {draws}")
-    expected = prior_draws(seed, draws, params)
+    expected = prior_draws(seed, draws, params, log)
     for row in rows:
         if tuple(row["theta"]) != tuple(params):
             raise ValueError(
                 f"--adopt {path}: draw {row['index']} calibrates {', '.join(row['theta'])}, not {', '.join(params)}"
             )
         if row["theta"] != expected[row["index"]]:
-            raise ValueError(f"--adopt {path}: draw {row['index']} is not prior draw {row['index']} of --seed {seed}")
+            raise ValueError(
+                f"--adopt {path}: draw {row['index']} is not prior draw {row['index']} of --seed {seed}"
+                + (f" with --log-prior {', '.join(log)}" if log else "")
+            )
     have = {r["index"] for r in read_bank(out / "bank.jsonl")}
     new = sorted((r for r in rows if r["index"] not in have), key=lambda r: r["index"])
     if not new:
@@ -311,7 +339,10 @@ def adopt_bank(source: Path, out: Path, draws: int, seed: int, beetles: int, ex,
     with (out / "bank.jsonl").open("a") as f:
         for row in new:
             digest = draw_config(row["theta"], row["index"], beetles).digest()
-            jsonio.append_line(f, {**row, "config_digest": digest, "adopted_from": row["config_digest"]})
+            taken = {k: v for k, v in row.items() if k != "log_prior"}
+            jsonio.append_line(
+                f, _with_log_prior({**taken, "config_digest": digest, "adopted_from": row["config_digest"]}, log)
+            )
     return {"source": str(path), "rows": len(new), "replayed": picks}
 
 
@@ -352,7 +383,7 @@ class _NoTracking:
         pass
 
 
-def sbi_prior(params: tuple[str, ...]):
+def sbi_prior(params: tuple[str, ...], log: tuple[str, ...] = ()):
     """The prior of ``params`` as ``sbi`` takes it: sbi's ``BoxUniform`` when every one is uniform,
     otherwise each parameter's own one-dimensional prior (``MultipleIndependent``), a log-uniform
     one uniform over its bracket's logarithm."""
@@ -362,8 +393,7 @@ def sbi_prior(params: tuple[str, ...]):
 
     _, low, high = load_priors(params)
     low32, high32 = torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32)
-    log = prior_is_log(params)
-    if not log.any():
+    if not log:
         return BoxUniform(low32, high32)
 
     class LogUniform(Distribution):
@@ -400,7 +430,7 @@ def sbi_prior(params: tuple[str, ...]):
         LogUniform(lo.reshape(1), hi.reshape(1))
         if is_log
         else Uniform(lo.reshape(1), hi.reshape(1), validate_args=False)
-        for lo, hi, is_log in zip(low32, high32, log, strict=True)
+        for lo, hi, is_log in zip(low32, high32, (n in log for n in params), strict=True)
     ]
     return MultipleIndependent(dists, validate_args=False)
 
@@ -430,7 +460,7 @@ def train_posterior(
     _, low, high = load_priors(bank_params(bank))
     torch.manual_seed(seed)
     low32, high32 = torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32)
-    prior = sbi_prior(bank_params(bank))
+    prior = sbi_prior(bank_params(bank), bank_log_prior(bank))
     # The prior's density is zero at its upper bound (torch's Uniform): a draw that rounds onto
     # it in float32 would give the atomic loss an infinite term, so it is kept just inside.
     # A log-uniform parameter's density is the same in float32 at its lower bound: kept inside too.
@@ -555,7 +585,7 @@ def run_round(
     rows = list(have.values())
     with (out / "bank.jsonl").open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
-            row["round"] = r
+            row = _with_log_prior({**row, "round": r}, bank_log_prior(bank))
             jsonio.append_line(f, row)
             rows.append(row)
             if progress:
@@ -593,7 +623,7 @@ def predictive(ex, samples: np.ndarray, params: tuple[str, ...], draws: int, see
     return [row for _, row in ex.stream(simulate_unit, jobs)]
 
 
-def _pairs_figure(samples: np.ndarray, params: tuple[str, ...], out: Path) -> Path:
+def _pairs_figure(samples: np.ndarray, params: tuple[str, ...], out: Path, log_prior: tuple[str, ...] = ()) -> Path:
     """A corner plot of the final posterior: each marginal on the diagonal, each pair below it,
     every axis over its prior bracket; tick labels on the outer row and column only."""
     from matplotlib.ticker import MaxNLocator
@@ -602,7 +632,7 @@ def _pairs_figure(samples: np.ndarray, params: tuple[str, ...], out: Path) -> Pa
 
     plt = pyplot()
     _, low, high = load_priors(params)
-    log = prior_is_log(params)
+    log = [p in log_prior for p in params]
     n = len(params)
     shown = samples[:500]  # enough to show each pair's shape, in a file of a few hundred kB
     fig = plt.figure(figsize=(1.3 * n, 1.3 * n))
@@ -712,6 +742,14 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         f"(repeat for several; always calibrated: {', '.join(CALIBRATED)})",
     )
     p.add_argument(
+        "--log-prior",
+        action="append",
+        default=[],
+        metavar="PARAM",
+        help="draw this calibrated parameter uniformly in the logarithm of its bracket instead of uniformly "
+        "(repeat for several; for a scale bracketed over an order of magnitude or more, such as run_tau_s)",
+    )
+    p.add_argument(
         "--rounds",
         type=bounded_int(1, MAX_ROUNDS),
         default=1,
@@ -738,6 +776,7 @@ def run(args: argparse.Namespace) -> dict:
 
     targets = load_targets()
     params = calibrated_params(args.free)
+    log = log_prior_params(params, args.log_prior)
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     phases = {}  # this run's seconds in each step (a resumed run times only what it did)
@@ -748,11 +787,11 @@ def run(args: argparse.Namespace) -> dict:
     with exclusive(args.out, "calibration"), executor(args) as ex:
         adopted = None
         if args.adopt is not None:
-            adopted = adopt_bank(args.adopt, args.out, args.draws, args.seed, args.beetles, ex, params)
+            adopted = adopt_bank(args.adopt, args.out, args.draws, args.seed, args.beetles, ex, params, log)
             lap("adoption")
         have = len([r for r in read_bank(args.out / "bank.jsonl") if bank_round(r) == 1 and r["index"] < args.draws])
         with tqdm(total=args.draws, initial=have, desc="bank", unit="draw", disable=None) as bar:
-            stored = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update, params)
+            stored = run_bank(args.out, args.draws, args.seed, args.beetles, ex, bar.update, params, log)
         bank = [r for r in stored if bank_round(r) == 1 and r["index"] < args.draws]
         lap("prior bank")
         rows, proposals = list(bank), {}
@@ -783,7 +822,7 @@ def run(args: argparse.Namespace) -> dict:
         )
         lap("held-out posteriors")
     write_posterior(samples, args.out / "posterior_samples.csv", params)
-    figure = _pairs_figure(samples, params, args.out)
+    figure = _pairs_figure(samples, params, args.out, log)
     with (args.out / "loro_table_s2.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=TABLE_S2_COLUMNS, extrasaction="ignore", restval="")
         writer.writeheader()
@@ -815,6 +854,7 @@ def run(args: argparse.Namespace) -> dict:
             "seed": args.seed,
             "beetles": args.beetles,
             "calibrated": list(params),
+            "log_prior": list(log),
         },
         "params": {
             **prior["params"],
@@ -831,6 +871,7 @@ def run(args: argparse.Namespace) -> dict:
         "rounds": args.rounds,
         "round_draws": args.round_draws if args.rounds > 1 else 0,
         "adopted": adopted,
+        "log_prior": list(log),
         "phase_wall_s": phases,
         "wall_s": time.perf_counter() - started,
         "posterior_median": estimate,
@@ -933,7 +974,12 @@ def report_md(result: dict, targets: list[dict]) -> str:
         "# Behaviour calibration (simulation-based inference)",
         "",
         f"Bank: {result['bank_draws']} prior draws, each the replication protocol on the reduced backend. "
-        "Data: `assets/calibration_data.json`.",
+        "Data: `assets/calibration_data.json`. Priors uniform over the brackets of `assets/profiles/prior.json`"
+        + (
+            f", log-uniform for {', '.join(f'`{n}`' for n in result['log_prior'])} (`--log-prior`)."
+            if result.get("log_prior")
+            else "."
+        ),
         "",
         "This run's time (a resumed run counts only what it did): "
         + ", ".join(f"{name} {seconds:.0f} s" for name, seconds in result["phase_wall_s"].items())

@@ -29,46 +29,57 @@ def test_prior_draws_extend_and_stay_in_their_brackets():
         assert np.all((v >= low) & (v <= high))
 
 
-def test_a_log_uniform_prior_draws_and_weighs_its_bracket_uniformly_in_the_logarithm(tmp_path, monkeypatch):
-    """``run_tau_s`` (0.2-10 s) is drawn uniformly in its logarithm, so ln 5 / ln 50 = 41 % of its
-    draws are runs under 1 s (a uniform prior: 8 %); the others stay uniform; sbi's prior has the
-    same density; a shape outside ``PRIOR_SHAPES``, or a log bracket from 0, is refused by name."""
-    import shutil
-
+def test_a_log_uniform_prior_draws_and_weighs_its_bracket_uniformly_in_the_logarithm():
+    """``--log-prior run_tau_s`` (0.2-10 s) draws it uniformly in its logarithm, so ln 5 / ln 50 =
+    41 % of its draws are runs under 1 s (the uniform prior: 8 %), with every other parameter's
+    draws unchanged; sbi's prior has the same density; a name that is not calibrated, named
+    twice, or bracketed from 0 is refused by name."""
+    import torch
     from scipy import stats
 
-    log = cb.prior_is_log()
-    assert [n for n, is_log in zip(cb.CALIBRATED, log, strict=True) if is_log] == ["run_tau_s"]
     names, low, high = cb.load_priors()
-    v = np.array([[d[n] for n in names] for d in cb.prior_draws(0, 2000)])
+    log = cb.log_prior_params(names, ["run_tau_s"])
+    assert log == ("run_tau_s",) and cb.log_prior_params(names) == ()
+    tau = names.index("run_tau_s")
+    uniform = np.array([[d[n] for n in names] for d in cb.prior_draws(0, 2000)])
+    v = np.array([[d[n] for n in names] for d in cb.prior_draws(0, 2000, names, log)])
+    assert np.array_equal(np.delete(v, tau, 1), np.delete(uniform, tau, 1))
     assert np.all((v >= low) & (v <= high))
-    unit = np.where(log, np.log(v / low) / np.log(high / low), (v - low) / (high - low))
-    assert all(stats.kstest(unit[:, k], "uniform").pvalue > 0.01 for k in range(len(names)))
-    assert abs(np.mean(v[:, names.index("run_tau_s")] < 1.0) - np.log(5) / np.log(50)) < 0.03
-    prior = cb.sbi_prior(names)
-    import torch
-
-    theta = torch.tensor(v[:5], dtype=torch.float32)
-    theta[:, names.index("run_tau_s")] = torch.tensor([0.3, 0.9, 2.0, 5.0, 9.0])
-    density = prior.log_prob(theta) + torch.log(theta[:, names.index("run_tau_s")])  # flat in log(tau)
+    unit = np.log(v[:, tau] / low[tau]) / np.log(high[tau] / low[tau])
+    assert np.allclose(unit, (uniform[:, tau] - low[tau]) / (high[tau] - low[tau]))  # the same uniform number
+    assert stats.kstest(unit, "uniform").pvalue > 0.01
+    assert abs(np.mean(v[:, tau] < 1.0) - np.log(5) / np.log(50)) < 0.03
+    assert abs(np.mean(uniform[:, tau] < 1.0) - 0.8 / 9.8) < 0.03
+    prior = cb.sbi_prior(names, log)
+    theta = torch.tensor(v[:6], dtype=torch.float32)
+    theta[:, tau] = torch.tensor([0.3, 0.9, 2.0, 5.0, 9.0, float(np.nextafter(np.float32(10), np.float32(0)))])
+    density = prior.log_prob(theta) + torch.log(theta[:, tau])  # flat in log(tau), up to its bracket's top
     assert torch.allclose(density, density[0], atol=1e-5)
-    assert torch.isinf(prior.log_prob(torch.cat([theta[:1, :2], torch.tensor([[0.1]]), theta[:1, 3:]], 1))).all()
-    # a bad prior entry is refused, naming the parameter, its value and what is allowed
-    assets = tmp_path / "assets"
-    shutil.copytree(assets_dir(), assets)
-    monkeypatch.setattr(cb, "assets_dir", lambda: assets)
-    path = assets / "profiles" / "prior.json"
-    data = json.loads(path.read_text())
-    data["params"]["run_tau_s"]["prior"] = "normal"
-    path.write_text(json.dumps(data))
-    with pytest.raises(ValueError, match="run_tau_s's prior 'normal' is not one of uniform, log-uniform"):
-        cb.prior_draws(0, 1)
-    data["params"]["run_tau_s"].update(prior="log-uniform", bracket=[0.0, 10.0])
-    path.write_text(json.dumps(data))
-    with pytest.raises(
-        ValueError, match=r"run_tau_s.s log-uniform prior needs a bracket 0 < low < high, got 0\.0, 10\.0"
-    ):
-        cb.load_priors()
+    theta[:, tau] = torch.tensor([0.1, 0.19, 10.0, 11.0, 20.0, 100.0])
+    assert torch.isinf(prior.log_prob(theta)).all()
+    with pytest.raises(ValueError, match="--log-prior wings is not a calibrated parameter; they are: yaw_rate_scale"):
+        cb.log_prior_params(names, ["wings"])
+    with pytest.raises(ValueError, match="--log-prior must name a parameter once; got run_tau_s again"):
+        cb.log_prior_params(names, ["run_tau_s", "run_tau_s"])
+    with pytest.raises(ValueError, match=r"--log-prior freeze_rate_per_s: its bracket is \[0, 0\.0167\]"):
+        cb.log_prior_params(names, ["freeze_rate_per_s"])
+
+
+def test_a_bank_resumes_only_over_the_prior_draws_that_began_it(tmp_path):
+    """A bank drawn with ``--log-prior`` is refused without it (and the other way round), and a
+    line that is not the prior draw of this --seed (a bank begun under another seed) too."""
+    log = ("run_tau_s",)
+    theta = cb.prior_draws(0, 1, cb.CALIBRATED, log)[0]
+    row = {"index": 0, "theta": theta, "stats": {}, "config_digest": cb.draw_config(theta, 0, 19).digest()}
+    (tmp_path / "bank.jsonl").write_text(json.dumps({**row, "log_prior": list(log)}) + "\n")
+    with pytest.raises(ValueError, match=r"drawn log-uniformly over run_tau_s, not none \(another --log-prior\)"):
+        cb.run_bank(tmp_path, 1, 0, 19, ex=None)
+    assert cb.run_bank(tmp_path, 1, 0, 19, ex=None, log=log) == [{**row, "log_prior": ["run_tau_s"]}]
+    with pytest.raises(ValueError, match="draw 0 is not prior draw 0 of --seed 1"):
+        cb.run_bank(tmp_path, 1, 1, 19, ex=None, log=log)
+    (tmp_path / "bank.jsonl").write_text(json.dumps(row) + "\n")  # drawn uniformly
+    with pytest.raises(ValueError, match="drawn log-uniformly over none, not run_tau_s"):
+        cb.run_bank(tmp_path, 1, 0, 19, ex=None, log=log)
 
 
 def test_a_bank_cut_mid_line_resumes_and_a_bad_line_inside_is_refused(tmp_path):
@@ -148,7 +159,7 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
 
 
 def _small_calibration(
-    tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED, rounds=1, cut_after=6
+    tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED, log=(), rounds=1, cut_after=6
 ):
     """The command on a tiny bank (and ``rounds`` - 1 later rounds of ten posterior draws);
     then the bank cut as if interrupted after ``cut_after`` draws and resumed (by the command
@@ -168,7 +179,8 @@ def _small_calibration(
     assert profile["bank"]["rounds"] == rounds
     posterior = (out / "posterior_samples.csv").read_text().splitlines()  # what --install ships
     assert posterior[0].split(",") == list(params) and len(posterior) > 1
-    assert profile["bank"]["calibrated"] == list(params)
+    assert profile["bank"]["calibrated"] == list(params) and profile["bank"]["log_prior"] == list(log)
+    assert all(json.loads(line).get("log_prior", []) == list(log) for line in bank)  # every round's rows
     lines = (out / "loro_table_s2.csv").read_text().splitlines()
     assert lines[0].startswith("t_update_s,kp,success_rate_pct") and len(lines) == 10
     summary = json.loads((out / "summary.json").read_text())
@@ -177,7 +189,7 @@ def _small_calibration(
         assert main([*args, "--out", str(out)]) == 0
     else:
         with Executor(1) as ex:
-            stored = cb.run_bank(out, 10, 0, 1, ex, params=params)  # the rows of every round kept
+            stored = cb.run_bank(out, 10, 0, 1, ex, params=params, log=log)  # the rows of every round kept
             rows = [row for row in stored if cb.bank_round(row) == 1]
             assert len(rows) == 10 and len(stored) == max(cut_after, 10)
             for r in range(2, rounds + 1):
@@ -196,9 +208,9 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     against its saved draws and the other two simulated again (a prior bank resumed mid-way:
     the adoption test below; the slow test below trains the networks to sbi's stopping rule, on
     the prior bank alone, and resumes it with the command)."""
-    free = ("--free", "escape_speed_mm_s")  # one parameter more than the default set
+    free = ("--free", "escape_speed_mm_s", "--log-prior", "run_tau_s")  # one parameter more, one log-uniform
     params = (*cb.CALIBRATED, "escape_speed_mm_s")
-    options = {"resume_with_cli": False, "params": params, "rounds": 2, "cut_after": 18}
+    options = {"resume_with_cli": False, "params": params, "log": ("run_tau_s",), "rounds": 2, "cut_after": 18}
     summary = _small_calibration(tmp_path, monkeypatch, "--max-epochs", "3", *free, **options)
     assert set(summary["posterior_median"]) == set(params)
     reach = summary["reachability"]
@@ -208,6 +220,7 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     assert 0 <= reach["table_s1_all_8_bins"] <= reach["table_s1_at_least_6_bins"] <= 10
     # the second round: ten draws of the first posterior inside the prior, saved before simulated
     assert "1 round(s) of sequential NPE, 10 draws each" in report
+    assert "log-uniform for `run_tau_s` (`--log-prior`)" in report and summary["log_prior"] == ["run_tau_s"]
     phases = ["prior bank", "round 2", "final posterior and its checks", "held-out posteriors"]
     assert list(summary["phase_wall_s"]) == phases  # each step's own time, not the bank's alone
     assert all(f"{name} " in report for name in phases) and "This run's time" in report
