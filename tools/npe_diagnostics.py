@@ -4,6 +4,8 @@
 
 Retrains the final NPE as ``beetle-sim calibrate-behaviour`` does (its ``train_posterior``, on
 the bank's first ``--draws`` draws), then prints:
+- the point estimate (as ``calibrated.json`` has it at the command's ``--seed``; another
+  ``--seed`` here is the same bank's posterior from a network trained from another seed);
 - the network's log density at the point estimate (each parameter's median of the draws inside
   the prior) beside the draws' own, and at their mean;
 - per parameter, the share of the network's draws below and above its prior bracket, and the
@@ -32,7 +34,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="calibrate-behaviour's --seed")
     args = parser.parse_args()
 
-    bank = [r for r in cb.read_bank(args.bank / "bank.jsonl") if r["index"] < args.draws]
+    # in index order, as the command trains on it (the file is in the order the draws finished)
+    rows = sorted(cb.read_bank(args.bank / "bank.jsonl"), key=lambda r: r["index"])
+    bank = [r for r in rows if cb.bank_round(r) == 1 and r["index"] < args.draws]
     targets = cb.load_targets()
     params = cb.bank_params(bank)
     posterior, observed, low, high = cb.train_posterior(bank, targets, args.seed)
@@ -47,6 +51,8 @@ def main() -> None:
         values = posterior.log_prob(torch.tensor(points, dtype=torch.float32), x=observed)
         return values.detach().numpy()
 
+    print("point estimate (each parameter's median of the kept draws; at --seed 0 the command's calibrated.json):")
+    print("  " + ", ".join(f"{n} {v:.4g}" for n, v in zip(params, np.median(kept, axis=0), strict=True)))
     densities = log_density(kept)
     median, mean = np.median(kept, axis=0), kept.mean(axis=0)
     at_median = float(log_density(median[None])[0])
