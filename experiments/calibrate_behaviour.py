@@ -463,7 +463,7 @@ def train_posterior(
     prior = sbi_prior(bank_params(bank), bank_log_prior(bank))
     # The prior's density is zero at its upper bound (torch's Uniform): a draw that rounds onto
     # it in float32 would give the atomic loss an infinite term, so it is kept just inside.
-    # A log-uniform parameter's density is the same in float32 at its lower bound: kept inside too.
+    # Likewise at the lower bound, where float32 may round a draw (a log-uniform one: exp of a log) to just below it.
     theta32 = torch.tensor(theta, dtype=torch.float32).clamp(
         torch.nextafter(low32, high32), torch.nextafter(high32, low32)
     )
