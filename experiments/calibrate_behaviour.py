@@ -521,11 +521,21 @@ def fit_posterior(
     samples: int = 2000,
     max_epochs: int | None = None,
     proposals: dict | None = None,
+    networks: int = 1,
 ) -> tuple[np.ndarray, float]:
     """Posterior samples at the paper's values (samples, params) from ``train_posterior``, and
-    the posterior's leakage (``sample_in_prior``)."""
-    posterior, observed, low, high = train_posterior(bank, targets, seed, max_epochs, proposals)
-    return sample_in_prior(posterior, observed, low, high, samples)
+    the posterior's leakage (``sample_in_prior``). With ``networks`` > 1, that many networks,
+    trained from seeds ``seed``, ``seed + 1``, ..., each give their share of the samples, pooled
+    (an ensemble: the median of a broad posterior then hangs less on one network's training,
+    ``docs/measured.md``); the leakage is their mean. One network is the posterior as before."""
+    parts, leakages = [], []
+    for k in range(networks):
+        posterior, observed, low, high = train_posterior(bank, targets, seed + k, max_epochs, proposals)
+        share = samples // networks + (1 if k < samples % networks else 0)
+        drawn, leakage = sample_in_prior(posterior, observed, low, high, share)
+        parts.append(drawn)
+        leakages.append(leakage)
+    return np.concatenate(parts), float(np.mean(leakages))
 
 
 ROUND_INDEX = 1_000_000
@@ -666,12 +676,12 @@ def _pairs_figure(samples: np.ndarray, params: tuple[str, ...], out: Path, log_p
     return save(fig, out / "posterior_pairs.png", dpi=70, layout=False)
 
 
-def loro_rows(targets, bank, ex, seed, beetles, predict_draws, max_epochs=None) -> tuple[list[dict], dict]:
+def loro_rows(targets, bank, ex, seed, beetles, predict_draws, max_epochs=None, networks=1) -> tuple[list[dict], dict]:
     """Each t_update row predicted by the posterior that did not see it (Table S2's columns)."""
     rows, posteriors, params = [], {}, bank_params(bank)
     for t_update in T_UPDATES:
         seen = [t for t in targets if t.get("t_update_s") != t_update]
-        samples, leakage = fit_posterior(bank, seen, seed, max_epochs=max_epochs)
+        samples, leakage = fit_posterior(bank, seen, seed, max_epochs=max_epochs, networks=networks)
         posteriors[str(t_update)] = {**point(samples, params), "leakage": leakage}
         sims = predictive(ex, samples, params, predict_draws, seed + int(10 * t_update), beetles)
         for kp in (0.25, 0.5, 0.75):
@@ -727,6 +737,12 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         type=bounded_int(1, 1_000_000),
         default=None,
         help="cap each posterior network's training (default: until its validation loss stops improving)",
+    )
+    p.add_argument(
+        "--networks",
+        type=bounded_int(1, 20),
+        default=1,
+        help="networks per posterior, trained from --seed, --seed + 1, ..., their draws pooled (default 1)",
     )
     p.add_argument(
         "--install",
@@ -813,12 +829,21 @@ def run(args: argparse.Namespace) -> dict:
                 )
             rows += drawn
             lap(f"round {r}")
-        samples, leakage = fit_posterior(rows, targets, args.seed, max_epochs=args.max_epochs, proposals=proposals)
+        samples, leakage = fit_posterior(
+            rows, targets, args.seed, max_epochs=args.max_epochs, proposals=proposals, networks=args.networks
+        )
         estimate = point(samples, params)
         checks = predictive(ex, samples, params, args.predictive, args.seed, args.beetles)
         lap("final posterior and its checks")
         loro, loro_points = loro_rows(
-            targets, bank, ex, args.seed, args.beetles, args.predictive, max_epochs=args.max_epochs
+            targets,
+            bank,
+            ex,
+            args.seed,
+            args.beetles,
+            args.predictive,
+            max_epochs=args.max_epochs,
+            networks=args.networks,
         )
         lap("held-out posteriors")
     write_posterior(samples, args.out / "posterior_samples.csv", params)
@@ -855,6 +880,7 @@ def run(args: argparse.Namespace) -> dict:
             "beetles": args.beetles,
             "calibrated": list(params),
             "log_prior": list(log),
+            "networks": args.networks,
         },
         "params": {
             **prior["params"],
@@ -872,6 +898,7 @@ def run(args: argparse.Namespace) -> dict:
         "round_draws": args.round_draws if args.rounds > 1 else 0,
         "adopted": adopted,
         "log_prior": list(log),
+        "networks": args.networks,
         "phase_wall_s": phases,
         "wall_s": time.perf_counter() - started,
         "posterior_median": estimate,
@@ -979,6 +1006,11 @@ def report_md(result: dict, targets: list[dict]) -> str:
             f", log-uniform for {', '.join(f'`{n}`' for n in result['log_prior'])} (`--log-prior`)."
             if result.get("log_prior")
             else "."
+        )
+        + (
+            f" Each posterior pools the draws of {result['networks']} networks (`--networks`)."
+            if result.get("networks", 1) > 1
+            else ""
         ),
         "",
         "This run's time (a resumed run counts only what it did): "

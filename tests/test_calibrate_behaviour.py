@@ -138,7 +138,7 @@ def test_a_bank_begun_under_another_prior_profile_is_refused(tmp_path, monkeypat
 def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeypatch):
     seen = {}
 
-    def fake_fit(bank, targets, seed, samples=2000, max_epochs=None):
+    def fake_fit(bank, targets, seed, samples=2000, max_epochs=None, networks=1):
         held = {1.0, 1.5, 2.0} - {t["t_update_s"] for t in targets if t["t_update_s"] is not None}
         (row,) = held
         seen[row] = {t["name"] for t in targets}
@@ -208,7 +208,8 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     against its saved draws and the other two simulated again (a prior bank resumed mid-way:
     the adoption test below; the slow test below trains the networks to sbi's stopping rule, on
     the prior bank alone, and resumes it with the command)."""
-    free = ("--free", "escape_speed_mm_s", "--log-prior", "run_tau_s")  # one parameter more, one log-uniform
+    # one parameter more, one log-uniform, two networks per posterior
+    free = ("--free", "escape_speed_mm_s", "--log-prior", "run_tau_s", "--networks", "2")
     params = (*cb.CALIBRATED, "escape_speed_mm_s")
     options = {"resume_with_cli": False, "params": params, "log": ("run_tau_s",), "rounds": 2, "cut_after": 18}
     summary = _small_calibration(tmp_path, monkeypatch, "--max-epochs", "3", *free, **options)
@@ -221,6 +222,7 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     # the second round: ten draws of the first posterior inside the prior, saved before simulated
     assert "1 round(s) of sequential NPE, 10 draws each" in report
     assert "log-uniform for `run_tau_s` (`--log-prior`)" in report and summary["log_prior"] == ["run_tau_s"]
+    assert "pools the draws of 2 networks" in report and summary["networks"] == 2
     phases = ["prior bank", "round 2", "final posterior and its checks", "held-out posteriors"]
     assert list(summary["phase_wall_s"]) == phases  # each step's own time, not the bank's alone
     assert all(f"{name} " in report for name in phases) and "This run's time" in report
@@ -237,6 +239,15 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
         cb.run_round(out, 2, rows, targets, 12, 0, 1, None, max_epochs=3)
     with pytest.raises(ValueError, match="round 2's bank rows need the posterior they were drawn from"):
         cb.fit_posterior(prior + later, targets, 0, max_epochs=3)
+    # two networks' draws are each network's own share, pooled; one network is the posterior alone
+    pooled, _ = cb.fit_posterior(prior, targets, 5, samples=7, max_epochs=3, networks=2)
+    alone = []
+    for k, share in ((0, 4), (1, 3)):
+        posterior, observed, lo, hi = cb.train_posterior(prior, targets, 5 + k, 3)
+        alone.append(cb.sample_in_prior(posterior, observed, lo, hi, share)[0])
+    assert np.array_equal(pooled, np.concatenate(alone))
+    first, _ = cb.fit_posterior(prior, targets, 5, samples=4, max_epochs=3)
+    assert np.array_equal(first, alone[0])
 
 
 @pytest.mark.slow
