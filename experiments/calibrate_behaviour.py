@@ -252,8 +252,8 @@ def run_bank(
     appending each as it finishes."""
     path = out / "bank.jsonl"
     done = read_bank(path)
-    prior_rows = [r for r in done if bank_round(r) == 1]
-    expected = prior_draws(seed, max((r["index"] for r in prior_rows), default=-1) + 1, params, log)
+    stored = max((r["index"] + 1 for r in done if bank_round(r) == 1), default=0)
+    expected = prior_draws(seed, max(draws, stored), params, log)  # those resumed and those to simulate
     for row in done:  # a bank resumes only under the simulator, and over the prior, that began it
         if tuple(row["theta"]) != tuple(params):
             raise ValueError(
@@ -276,7 +276,7 @@ def run_bank(
             )
     path.write_text("".join(jsonio.dumps(r) + "\n" for r in done))  # drop a cut last line
     have = {r["index"] for r in done}
-    todo = [(i, theta, beetles) for i, theta in enumerate(prior_draws(seed, draws, params, log)) if i not in have]
+    todo = [(i, theta, beetles) for i, theta in enumerate(expected[:draws]) if i not in have]
     with path.open("a") as f:
         for _, row in ex.stream(simulate_unit, todo) if todo else ():
             row = _with_log_prior(row, log)
@@ -383,17 +383,16 @@ class _NoTracking:
         pass
 
 
-def sbi_prior(params: tuple[str, ...], log: tuple[str, ...] = ()):
-    """The prior of ``params`` as ``sbi`` takes it: sbi's ``BoxUniform`` when every one is uniform,
-    otherwise each parameter's own one-dimensional prior (``MultipleIndependent``), a log-uniform
-    one uniform over its bracket's logarithm."""
+def sbi_prior(low: np.ndarray, high: np.ndarray, is_log: np.ndarray):
+    """The prior over the brackets [low, high) as ``sbi`` takes it: sbi's ``BoxUniform`` when
+    every parameter's is uniform, otherwise each parameter's own one-dimensional prior
+    (``MultipleIndependent``), a log-uniform one (``is_log``) uniform over its bracket's logarithm."""
     import torch
     from sbi.utils import BoxUniform, MultipleIndependent
     from torch.distributions import Distribution, Uniform, constraints
 
-    _, low, high = load_priors(params)
     low32, high32 = torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32)
-    if not log:
+    if not np.any(is_log):
         return BoxUniform(low32, high32)
 
     class LogUniform(Distribution):
@@ -427,10 +426,8 @@ def sbi_prior(params: tuple[str, ...], log: tuple[str, ...] = ()):
             return torch.where(inside, -value.log() - self.width.log(), -math.inf)
 
     dists = [
-        LogUniform(lo.reshape(1), hi.reshape(1))
-        if is_log
-        else Uniform(lo.reshape(1), hi.reshape(1), validate_args=False)
-        for lo, hi, is_log in zip(low32, high32, (n in log for n in params), strict=True)
+        LogUniform(lo.reshape(1), hi.reshape(1)) if log else Uniform(lo.reshape(1), hi.reshape(1), validate_args=False)
+        for lo, hi, log in zip(low32, high32, is_log, strict=True)
     ]
     return MultipleIndependent(dists, validate_args=False)
 
@@ -460,7 +457,7 @@ def train_posterior(
     _, low, high = load_priors(bank_params(bank))
     torch.manual_seed(seed)
     low32, high32 = torch.tensor(low, dtype=torch.float32), torch.tensor(high, dtype=torch.float32)
-    prior = sbi_prior(bank_params(bank), bank_log_prior(bank))
+    prior = sbi_prior(low, high, np.isin(bank_params(bank), bank_log_prior(bank)))
     # The prior's density is zero at its upper bound (torch's Uniform): a draw that rounds onto
     # it in float32 would give the atomic loss an infinite term, so it is kept just inside.
     # Likewise at the lower bound, where float32 may round a draw (a log-uniform one: exp of a log) to just below it.

@@ -50,7 +50,7 @@ def test_a_log_uniform_prior_draws_and_weighs_its_bracket_uniformly_in_the_logar
     assert stats.kstest(unit, "uniform").pvalue > 0.01
     assert abs(np.mean(v[:, tau] < 1.0) - np.log(5) / np.log(50)) < 0.03
     assert abs(np.mean(uniform[:, tau] < 1.0) - 0.8 / 9.8) < 0.03
-    prior = cb.sbi_prior(names, log)
+    prior = cb.sbi_prior(low, high, np.isin(names, log))
     theta = torch.tensor(v[:6], dtype=torch.float32)
     theta[:, tau] = torch.tensor([0.3, 0.9, 2.0, 5.0, 9.0, float(np.nextafter(np.float32(10), np.float32(0)))])
     density = prior.log_prob(theta) + torch.log(theta[:, tau])  # flat in log(tau), up to its bracket's top

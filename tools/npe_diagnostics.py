@@ -4,7 +4,8 @@
 
 Retrains the final NPE as ``beetle-sim calibrate-behaviour`` does (its ``train_posterior``, on
 the bank's first ``--draws`` draws), then prints:
-- the point estimate (as ``calibrated.json`` has it at the command's ``--seed``; another
+- the point estimate from the network's first batch of draws (at the command's ``--seed``
+  within a few parts in a thousand of ``calibrated.json``'s, which may draw more batches; another
   ``--seed`` here is the same bank's posterior from a network trained from another seed);
 - the network's log density at the point estimate (each parameter's median of the draws inside
   the prior) beside the draws' own, and at their mean;
@@ -51,7 +52,7 @@ def main() -> None:
         values = posterior.log_prob(torch.tensor(points, dtype=torch.float32), x=observed)
         return values.detach().numpy()
 
-    print("point estimate (each parameter's median of the kept draws; at --seed 0 the command's calibrated.json):")
+    print("point estimate (each parameter's median of the kept draws of the first batch):")
     print("  " + ", ".join(f"{n} {v:.4g}" for n, v in zip(params, np.median(kept, axis=0), strict=True)))
     densities = log_density(kept)
     median, mean = np.median(kept, axis=0), kept.mean(axis=0)
