@@ -6,7 +6,9 @@ each draw runs with its own trial seed and population, so the posterior averages
 Priors are uniform over the literature brackets of ``assets/profiles/prior.json``, or uniform in
 their logarithm for the parameters ``--log-prior`` names. The data are
 declared in ``assets/calibration_data.json`` (Table S1's moments from the Kp 0.5 navigations,
-all nine Table S2 cells, the exclusion counts, Fig. S5A's rise), each with its source.
+all nine Table S2 cells, the exclusion counts, Fig. S5A's rise), each with its source; ``--data``
+names another such file, which may also declare Fig. 1F's elytra gain in those navigations (a
+statistic every bank line holds, ``statistics``).
 
 1. **Bank**: ``--draws`` parameter draws from the prior, each simulated once and its summary
    statistics appended to ``bank.jsonl`` as it finishes (an interrupted bank resumes; a larger
@@ -130,6 +132,10 @@ def log_prior_params(params: tuple[str, ...], log: list[str] | tuple[str, ...] =
     return tuple(n for n in params if n in log)
 
 
+DEFAULT_DATA = "assets/calibration_data.json"
+"""The declared data of the installed profile (``--data`` names another file)."""
+
+
 def load_targets(path: Path | None = None) -> list[dict]:
     """The declared calibration data: name, value, source and (Table S2 cells) t_update_s."""
     path = path or assets_dir() / "calibration_data.json"
@@ -154,7 +160,9 @@ def _s1_name(row: dict) -> str:
 
 
 def statistics(records: list[dict]) -> dict[str, float]:
-    """A simulated experiment's values of every calibration target (NaN where undefined)."""
+    """A simulated experiment's values of every statistic a calibration target can name (NaN
+    where undefined): the installed data's and Fig. 1F's elytra gain in the analysed Kp 0.5
+    navigations, which ``--data`` may declare."""
     out = {}
     for row in table_s2(records):
         for short, column in MEASURES.items():
@@ -166,6 +174,7 @@ def statistics(records: list[dict]) -> dict[str, float]:
     out["exclusions/unilateral"] = float(counts["unilateral"])
     out["exclusions/marker_loss"] = float(counts["marker_loss"])
     out["s5a/failure_rise_points"] = float(responses.session_attenuation(records)["failure_rise_points"])
+    out["fig1f/elytra_gain_mm_s"] = float(responses.elytra_gain(records)["mean_mm_s"])
     return out
 
 
@@ -329,7 +338,8 @@ def adopt_bank(
     for _, fresh in ex.stream(simulate_unit, jobs):
         old = json.loads(jsonio.dumps(by_index[fresh["index"]]["stats"]))
         now = json.loads(jsonio.dumps(fresh["stats"]))
-        differ = sorted(k for k in old.keys() | now.keys() if old.get(k) != now.get(k))
+        # a statistic added since (one the older bank's lines do not hold) is no other simulator
+        differ = sorted(k for k in old if old.get(k) != now.get(k))
         if differ:
             k = differ[0]
             raise ValueError(
@@ -352,6 +362,16 @@ def bank_params(bank: list[dict]) -> tuple[str, ...]:
 
 
 def bank_matrices(bank: list[dict], names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The bank's draws and its statistics ``names``; a name some line does not hold (a target
+    of declared data the bank was not simulated for, or a misspelt one) is refused."""
+    for r in bank:
+        missing = [n for n in names if n not in r["stats"]]
+        if missing:
+            raise ValueError(
+                f"bank draw {r['index']} holds no statistic {missing[0]!r} (a target of the declared data): "
+                f"a bank simulated before that statistic existed needs a new --out; a line holds "
+                f"{', '.join(sorted(r['stats']))}"
+            )
     theta = np.array([[r["theta"][n] for n in bank_params(bank)] for r in bank], dtype=float)
     x = np.array([[r["stats"].get(n, math.nan) for n in names] for r in bank], dtype=float)
     # A cell with no successful trial has no navigation time: the bank's mean stands in for it.
@@ -742,6 +762,14 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         help="networks per posterior, trained from --seed, --seed + 1, ..., their draws pooled (default 1)",
     )
     p.add_argument(
+        "--data",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the declared calibration data, a file of calibration_data.json's form "
+        "(default: assets/calibration_data.json, the installed profile's)",
+    )
+    p.add_argument(
         "--install",
         action="store_true",
         help="also write assets/profiles/calibrated.json and calibrated_posterior.csv (its draws)",
@@ -787,7 +815,9 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
-    targets = load_targets()
+    if args.install and args.data is not None:
+        raise ValueError("--install writes the profile assets/calibration_data.json declares: drop --data")
+    targets = load_targets(args.data)
     params = calibrated_params(args.free)
     log = log_prior_params(params, args.log_prior)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -878,6 +908,7 @@ def run(args: argparse.Namespace) -> dict:
             "calibrated": list(params),
             "log_prior": list(log),
             "networks": args.networks,
+            **({"data": str(args.data)} if args.data is not None else {}),
         },
         "params": {
             **prior["params"],
@@ -896,6 +927,7 @@ def run(args: argparse.Namespace) -> dict:
         "adopted": adopted,
         "log_prior": list(log),
         "networks": args.networks,
+        "data": DEFAULT_DATA if args.data is None else str(args.data),
         "phase_wall_s": phases,
         "wall_s": time.perf_counter() - started,
         "posterior_median": estimate,
@@ -998,7 +1030,8 @@ def report_md(result: dict, targets: list[dict]) -> str:
         "# Behaviour calibration (simulation-based inference)",
         "",
         f"Bank: {result['bank_draws']} prior draws, each the replication protocol on the reduced backend. "
-        "Data: `assets/calibration_data.json`. Priors uniform over the brackets of `assets/profiles/prior.json`"
+        f"Data: `{result.get('data', DEFAULT_DATA)}` ({len(targets)} targets). "
+        "Priors uniform over the brackets of `assets/profiles/prior.json`"
         + (
             f", log-uniform for {', '.join(f'`{n}`' for n in result['log_prior'])} (`--log-prior`)."
             if result.get("log_prior")

@@ -16,7 +16,8 @@ def test_the_declared_data_are_the_statistics_a_simulation_gives():
     targets = cb.load_targets()
     assert len(targets) == 9 * 6 + 16 + 3 and all(t["source"] for t in targets)
     stats = cb.simulate_unit((0, cb.prior_draws(0, 1)[0], 2))["stats"]
-    assert set(stats) == {t["name"] for t in targets}
+    # and Fig. 1F's elytra gain in the same navigations, which --data may declare
+    assert set(stats) == {t["name"] for t in targets} | {"fig1f/elytra_gain_mm_s"}
     rows = {t["t_update_s"] for t in targets if t["name"].startswith("s2/")}
     assert rows == {1.0, 1.5, 2.0}
 
@@ -24,6 +25,9 @@ def test_the_declared_data_are_the_statistics_a_simulation_gives():
 def test_prior_draws_extend_and_stay_in_their_brackets():
     names, low, high = cb.load_priors()
     assert cb.prior_draws(3, 5) == cb.prior_draws(3, 9)[:5]
+    # A --free parameter, calibrated last, leaves the others' draws as a bank without it drew them.
+    more = cb.calibrated_params(["elytra_miss_probability"])
+    assert [{n: d[n] for n in cb.CALIBRATED} for d in cb.prior_draws(3, 9, more)] == cb.prior_draws(3, 9)
     for d in cb.prior_draws(3, 50):
         v = np.array([d[n] for n in names])
         assert np.all((v >= low) & (v <= high))
@@ -159,7 +163,7 @@ def test_each_held_out_row_is_predicted_by_a_posterior_that_never_saw_it(monkeyp
 
 
 def _small_calibration(
-    tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED, log=(), rounds=1, cut_after=6
+    tmp_path, monkeypatch, *extra, resume_with_cli=True, params=cb.CALIBRATED, log=(), rounds=1, cut_after=6, data=None
 ):
     """The command on a tiny bank (and ``rounds`` - 1 later rounds of ten posterior draws);
     then the bank cut as if interrupted after ``cut_after`` draws and resumed (by the command
@@ -194,7 +198,7 @@ def _small_calibration(
             assert len(rows) == 10 and len(stored) == max(cut_after, 10)
             for r in range(2, rounds + 1):
                 before = [row for row in stored if cb.bank_round(row) == r]
-                drawn, _ = cb.run_round(out, r, rows + before, cb.load_targets(), 10, 0, 1, ex, max_epochs=3)
+                drawn, _ = cb.run_round(out, r, rows + before, cb.load_targets(data), 10, 0, 1, ex, max_epochs=3)
                 assert len(drawn) == 10
                 rows += drawn
     assert (out / "bank.jsonl").read_text().splitlines() == bank
@@ -202,18 +206,33 @@ def _small_calibration(
     return summary
 
 
-def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
+def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, tmp_path_factory, monkeypatch, capsys):
     """The whole command on a tiny bank and a second round of posterior draws, its networks'
     training capped, then resumed after the round's eighth draw: the round's eight rows checked
     against its saved draws and the other two simulated again (a prior bank resumed mid-way:
     the adoption test below; the slow test below trains the networks to sbi's stopping rule, on
     the prior bank alone, and resumes it with the command)."""
-    # one parameter more, one log-uniform, two networks per posterior
-    free = ("--free", "escape_speed_mm_s", "--log-prior", "run_tau_s", "--networks", "2")
+    # one parameter more, one log-uniform, two networks per posterior, and other declared data:
+    # the installed data and Fig. 1F's elytra gain
+    data = tmp_path_factory.mktemp("declared") / "data.json"  # outside the working folder, which stays clean
+    declared = json.loads((assets_dir() / "calibration_data.json").read_text())
+    fig1f = {"name": "fig1f/elytra_gain_mm_s", "value": 40.0, "t_update_s": None, "source": "Fig. 1F"}
+    data.write_text(json.dumps({**declared, "targets": [*declared["targets"], fig1f]}))
+    free = ("--free", "escape_speed_mm_s", "--log-prior", "run_tau_s", "--networks", "2", "--data", str(data))
     params = (*cb.CALIBRATED, "escape_speed_mm_s")
     options = {"resume_with_cli": False, "params": params, "log": ("run_tau_s",), "rounds": 2, "cut_after": 18}
-    summary = _small_calibration(tmp_path, monkeypatch, "--max-epochs", "3", *free, **options)
+    summary = _small_calibration(tmp_path, monkeypatch, "--max-epochs", "3", *free, **options, data=data)
     assert set(summary["posterior_median"]) == set(params)
+    assert summary["data"] == str(data) and "fig1f/elytra_gain_mm_s" in {
+        c["name"] for c in summary["posterior_predictive"]
+    }
+    assert json.loads((tmp_path / "cal" / "calibrated.json").read_text())["bank"]["data"] == str(data)
+    assert f"Data: `{data}` (74 targets)" in (tmp_path / "cal" / "report.md").read_text()
+    with pytest.raises(SystemExit) as stop:
+        main(["calibrate-behaviour", "--data", str(data), "--install", "--out", str(tmp_path / "never")])
+    assert stop.value.code == 2 and "--install writes the profile assets/calibration_data.json declares" in (
+        capsys.readouterr().err
+    )
     reach = summary["reachability"]
     out = tmp_path / "cal"
     report = (out / "report.md").read_text()
@@ -346,6 +365,8 @@ def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path, monkeyp
         assert [r["index"] for r in first] == [0, 1] and [r["index"] for r in rows] == [0, 1, 2, 3]
         assert len(synced) == 4 and synced == sorted(set(synced))  # one line each, growing the file
         old = [{**r, "config_digest": "another-source"} for r in rows]  # as a bank of another commit reads
+        for r in old:  # and of a commit before Fig. 1F's statistic: a statistic added is no other simulator
+            del r["stats"]["fig1f/elytra_gain_mm_s"]
         (source / "bank.jsonl").write_text("".join(jsonio.dumps(r) + "\n" for r in old))
         with pytest.raises(ValueError, match="draw 0 was simulated under another configuration"):
             cb.run_bank(source, 4, 0, 1, ex)
@@ -364,3 +385,5 @@ def test_a_bank_is_adopted_only_where_its_draws_replay_exactly(tmp_path, monkeyp
     bank = cb.run_bank(out, 4, 0, 1, ex=None)  # resumes under this simulator: nothing to simulate
     assert [r["stats"] for r in bank] == [r["stats"] for r in cb.read_bank(source / "bank.jsonl")]
     assert {r["adopted_from"] for r in bank} == {"another-source"}
+    with pytest.raises(ValueError, match="bank draw 0 holds no statistic 'fig1f/elytra_gain_mm_s'"):
+        cb.bank_matrices(bank, ["s2/1/0.5/success", "fig1f/elytra_gain_mm_s"])
