@@ -29,15 +29,19 @@ def main() -> None:
     rows = [r for r in cb.read_bank(args.bank / "bank.jsonl") if cb.bank_round(r) == 1]
     names = cb.bank_params(rows)
     theta = np.array([[r["theta"][n] for n in names] for r in rows])
-    gain = np.array([r["stats"][args.statistic] for r in rows])
-    success = np.array([np.nanmean([v for k, v in r["stats"].items() if k.endswith("/success")]) for r in rows])
-    unilateral = np.array([r["stats"]["exclusions/unilateral"] for r in rows])
+    def stat(r: dict, name: str) -> float:  # a bank line writes an undefined statistic as null
+        value = r["stats"][name]
+        return np.nan if value is None else float(value)
+
+    gain = np.array([stat(r, args.statistic) for r in rows])
+    success = np.array([np.nanmean([stat(r, k) for k in r["stats"] if k.endswith("/success")]) for r in rows])
+    unilateral = np.array([stat(r, "exclusions/unilateral") for r in rows])
     low, high = cb.SUCCESS_CI_LOW_PCT, cb.SUCCESS_CI_HIGH_PCT
     reach = gain >= args.gain
     both = reach & (success >= low) & (success <= high)
     band = both & (unilateral >= cb.UNILATERAL_BAND[0]) & (unilateral <= cb.UNILATERAL_BAND[1])
-    p10, p50, p90 = np.percentile(gain, [10, 50, 90])
-    print(f"{len(rows)} draws; {args.statistic}: median {p50:.1f}, 10-90 % {p10:.1f}-{p90:.1f}, max {gain.max():.1f}")
+    p10, p50, p90 = np.nanpercentile(gain, [10, 50, 90])
+    print(f"{len(rows)} draws; {args.statistic}: median {p50:.1f}, 10-90 % {p10:.1f}-{p90:.1f}, max {np.nanmax(gain):.1f}")
     print(
         f"at least {args.gain:g}: {reach.sum()}; and mean cell success {low}-{high} %: {both.sum()}; "
         f"and unilateral {cb.UNILATERAL_BAND[0]:g}-{cb.UNILATERAL_BAND[1]:g}: {band.sum()}"
