@@ -373,7 +373,7 @@ def bank_matrices(bank: list[dict], names: list[str]) -> tuple[np.ndarray, np.nd
                 f"{', '.join(sorted(r['stats']))}"
             )
     theta = np.array([[r["theta"][n] for n in bank_params(bank)] for r in bank], dtype=float)
-    x = np.array([[r["stats"].get(n, math.nan) for n in names] for r in bank], dtype=float)
+    x = np.array([[r["stats"][n] for n in names] for r in bank], dtype=float)  # null (undefined): NaN
     # A cell with no successful trial has no navigation time: the bank's mean stands in for it.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a column undefined in every draw: 0

@@ -29,6 +29,7 @@ def main() -> None:
     rows = [r for r in cb.read_bank(args.bank / "bank.jsonl") if cb.bank_round(r) == 1]
     names = cb.bank_params(rows)
     theta = np.array([[r["theta"][n] for n in names] for r in rows])
+
     def stat(r: dict, name: str) -> float:  # a bank line writes an undefined statistic as null
         value = r["stats"][name]
         return np.nan if value is None else float(value)
@@ -41,7 +42,8 @@ def main() -> None:
     both = reach & (success >= low) & (success <= high)
     band = both & (unilateral >= cb.UNILATERAL_BAND[0]) & (unilateral <= cb.UNILATERAL_BAND[1])
     p10, p50, p90 = np.nanpercentile(gain, [10, 50, 90])
-    print(f"{len(rows)} draws; {args.statistic}: median {p50:.1f}, 10-90 % {p10:.1f}-{p90:.1f}, max {np.nanmax(gain):.1f}")
+    top = np.nanmax(gain)
+    print(f"{len(rows)} draws; {args.statistic}: median {p50:.1f}, 10-90 % {p10:.1f}-{p90:.1f}, max {top:.1f}")
     print(
         f"at least {args.gain:g}: {reach.sum()}; and mean cell success {low}-{high} %: {both.sum()}; "
         f"and unilateral {cb.UNILATERAL_BAND[0]:g}-{cb.UNILATERAL_BAND[1]:g}: {band.sum()}"
