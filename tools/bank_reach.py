@@ -30,13 +30,9 @@ def main() -> None:
     names = cb.bank_params(rows)
     theta = np.array([[r["theta"][n] for n in names] for r in rows])
 
-    def stat(r: dict, name: str) -> float:  # a bank line writes an undefined statistic as null
-        value = r["stats"][name]
-        return np.nan if value is None else float(value)
-
-    gain = np.array([stat(r, args.statistic) for r in rows])
-    success = np.array([np.nanmean([stat(r, k) for k in r["stats"] if k.endswith("/success")]) for r in rows])
-    unilateral = np.array([stat(r, "exclusions/unilateral") for r in rows])
+    gain = np.array([r["stats"][args.statistic] for r in rows], dtype=float)  # null (undefined): NaN
+    success = np.array([cb.mean_of(r["stats"], "/success") for r in rows])  # as the report's reachability
+    unilateral = np.array([r["stats"]["exclusions/unilateral"] for r in rows], dtype=float)
     low, high = cb.SUCCESS_CI_LOW_PCT, cb.SUCCESS_CI_HIGH_PCT
     reach = gain >= args.gain
     both = reach & (success >= low) & (success <= high)

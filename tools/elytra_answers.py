@@ -20,9 +20,9 @@ import numpy as np
 
 from beetle_sim.characterization import capture_speed_gains
 from beetle_sim.experiments import protocol
-from beetle_sim.experiments.protocol import ELYTRA_WINDOW_S, SweepConfig, design
+from beetle_sim.experiments.calibrate_behaviour import simulate
+from beetle_sim.experiments.protocol import ELYTRA_WINDOW_S, SweepConfig
 from beetle_sim.experiments.responses import TABLE_S1_KP
-from beetle_sim.experiments.sweep import run_chunk
 
 
 def main() -> None:
@@ -48,8 +48,7 @@ def main() -> None:
 
     protocol.trial_metrics = with_answers
     config = SweepConfig(backend=args.backend, profile=args.profile, seed=args.seed, response_overrides=overrides)
-    specs = design(config)
-    records = list(run_chunk((config, [([s for s in specs if s.beetle == b], None) for b in range(config.beetles)], 1)))
+    records = simulate(config)
     chosen = [r for r in records if r["kp"] == TABLE_S1_KP and not r["excluded"]]
     pairs = [p for r in chosen for p in r["elytra_answers"]]
     by_answer = collections.defaultdict(list)
