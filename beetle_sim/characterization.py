@@ -140,16 +140,24 @@ def capture_turning_angles(time_s: np.ndarray, heading_rad: np.ndarray, onsets_s
     return angles
 
 
+def speed_gain_onsets(time_s: np.ndarray, onsets_s, window_s: float) -> np.ndarray:
+    """Which onsets ``capture_speed_gains`` measures (a boolean per onset): those with both of
+    their ``window_s`` windows inside the trajectory."""
+    dt = float(np.median(np.diff(time_s))) if len(time_s) > 1 else 0.01
+    span = round(window_s / dt)
+    frames = np.searchsorted(time_s, list(onsets_s))
+    return (frames >= span) & (frames + span <= len(time_s))
+
+
 def capture_speed_gains(time_s: np.ndarray, xy_mm: np.ndarray, onsets_s, window_s: float) -> list[float]:
     """Each onset's speed gain (mm/s) on a captured trajectory: the mean 100 ms-window speed over
     ``window_s`` after it minus that over ``window_s`` before it (Fig. 1F). Onsets without both
-    windows inside the trajectory are left out."""
+    windows inside the trajectory are left out (``speed_gain_onsets`` says which)."""
     from beetle_sim.walker import window_speed
 
     dt = float(np.median(np.diff(time_s))) if len(time_s) > 1 else 0.01
-    onsets = np.searchsorted(time_s, list(onsets_s))
     span = round(window_s / dt)
-    onsets = onsets[(onsets >= span) & (onsets + span <= len(time_s))]
+    onsets = np.searchsorted(time_s, list(onsets_s))[speed_gain_onsets(time_s, onsets_s, window_s)]
     if not len(onsets):
         return []
     fine = window_speed(time_s, xy_mm[:, 0], xy_mm[:, 1])

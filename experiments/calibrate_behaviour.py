@@ -132,13 +132,15 @@ def log_prior_params(params: tuple[str, ...], log: list[str] | tuple[str, ...] =
     return tuple(n for n in params if n in log)
 
 
-DEFAULT_DATA = "assets/calibration_data.json"
-"""The declared data of the installed profile (``--data`` names another file)."""
+DATA_FILE = "calibration_data.json"
+"""The declared data of the installed profile, in ``assets/`` (``--data`` names another file)."""
+DEFAULT_DATA = f"assets/{DATA_FILE}"
+"""How reports name it."""
 
 
 def load_targets(path: Path | None = None) -> list[dict]:
     """The declared calibration data: name, value, source and (Table S2 cells) t_update_s."""
-    path = path or assets_dir() / "calibration_data.json"
+    path = path or assets_dir() / DATA_FILE
     if not path.is_file():
         raise FileNotFoundError(f"calibration data {str(path)!r} not found")
     try:
@@ -767,7 +769,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         default=None,
         metavar="FILE",
         help="the declared calibration data, a file of calibration_data.json's form "
-        "(default: assets/calibration_data.json, the installed profile's)",
+        f"(default: {DEFAULT_DATA}, the installed profile's)",
     )
     p.add_argument(
         "--install",
@@ -816,7 +818,7 @@ def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
     if args.install and args.data is not None:
-        raise ValueError("--install writes the profile assets/calibration_data.json declares: drop --data")
+        raise ValueError(f"--install writes the profile {DEFAULT_DATA} declares: drop --data")
     targets = load_targets(args.data)
     params = calibrated_params(args.free)
     log = log_prior_params(params, args.log_prior)

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from beetle_sim.characterization import capture_speed_gains, capture_turning_angles
+from beetle_sim.characterization import capture_speed_gains, capture_turning_angles, speed_gain_onsets
 from beetle_sim.controllers.pcontroller import STEER_THRESHOLD_DEG, act_many
 from beetle_sim.envs.task import (
     DECISION_CLOCKS,
@@ -173,8 +173,10 @@ def trial_metrics(info: dict, path) -> dict:
     speed = np.hypot(*(xy[samples + half] - xy[samples - half]).T) / (t[samples + half] - t[samples - half])
     stimuli = info["stimuli"]
     onsets = {kind: [s["time_s"] for s in stimuli if s["kind"] == kind] for kind in ("antenna", "elytra")}
+    elytra = [s for s in stimuli if s["kind"] == "elytra"]
     angles = capture_turning_angles(t, heading, onsets["antenna"], TURN_WINDOW_S)
     gains = capture_speed_gains(t, xy, onsets["elytra"], ELYTRA_WINDOW_S)
+    measured = speed_gain_onsets(t, onsets["elytra"], ELYTRA_WINDOW_S)
     positions = unilateral_run_positions(stimuli)
     run = max(positions, default=0)  # the longest run on one antenna
     lost = float(info["lost_frame_fraction"])
@@ -197,8 +199,9 @@ def trial_metrics(info: dict, path) -> dict:
             : len(angles)
         ],
         "turn_answers": [s["answer"] for s in stimuli if s["kind"] == "antenna"][: len(angles)],
-        "elytra_stimuli": sum(s["kind"] == "elytra" for s in stimuli),
+        "elytra_stimuli": len(elytra),
         "elytra_gains_mm_s": np.round(gains, 3).tolist(),
+        "elytra_answers": [s["answer"] for s, m in zip(elytra, measured, strict=True) if m],
         "longest_unilateral_run": run,
         "lost_frame_fraction": lost,
         "trajectory_xy": thin[:, 1:3].round(1).tolist(),

@@ -11,6 +11,7 @@ the calibration) measures the simulated beetle the same way:
   Every report gives it over the successful navigations alone beside it: the paper's n = 859
   is what its Table S2 implies for those (``PAPER_TABLE_S1_STIMULI``), not for all analysed ones;
 - ``elytra_gain``: Fig. 1F's speed gain per elytra stimulus (``protocol.ELYTRA_WINDOW_S``);
+  ``elytra_by_answer``: the same gain split by what the beetle did with each stimulus;
 - ``session_attenuation``: Fig. S5A (failures, trials 1-4 against 9-12) and S5B (turning angle
   per bin, the same groups; pooled Welch t-test);
 - ``stimuli_per_decision``: control effort over the decisions a successful trial took, per
@@ -36,7 +37,7 @@ from beetle_sim.characterization import FREQUENCY_BINS_HZ, frequency_bin, table_
 from beetle_sim.envs.task import UNILATERAL_LIMIT
 from beetle_sim.experiments.protocol import T_UPDATES
 from beetle_sim.reference import load_table_s1
-from beetle_sim.response import ANSWERED, ANSWERS, FEIGNED, WOKE
+from beetle_sim.response import ANSWERED, ANSWERS, FEIGNED, STOPPED, WOKE
 from beetle_sim.stimuli import turn_sign
 
 OUTLIER_SD = 2.7
@@ -120,6 +121,29 @@ def elytra_gain(records: list[dict], kp: float | None = TABLE_S1_KP) -> dict:
     gains = [g for r in chosen for g in r.get("elytra_gains_mm_s", [])]
     mean, sd = (float(np.mean(gains)), float(np.std(gains, ddof=1))) if len(gains) > 1 else (math.nan, math.nan)
     return {"mean_mm_s": mean, "sd_mm_s": sd, "n": len(gains), "beetles": len({r["beetle"] for r in chosen})}
+
+
+ELYTRA_ANSWERS = tuple(a for a in ANSWERS if a != ANSWERS[STOPPED])
+"""The answers an elytra stimulus can get (a stop instead of a turn is the antenna's)."""
+
+
+def elytra_by_answer(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict]:
+    """``elytra_gain``'s stimuli by what the beetle did with each (``response.ANSWERS``): per
+    answer, how many stimuli, their share and their mean gain (mm/s), over the analysed
+    navigations of ``kp``. A stimulus that meets a frozen or a missing response still enters
+    Fig. 1F's mean with the speed change the beetle happened to make. Records from before
+    answers were recorded give no rows."""
+    chosen = [r for r in records if not r["excluded"] and r["kp"] == kp and "elytra_answers" in r]
+    answers = np.array([a for r in chosen for a in r["elytra_answers"]], dtype=str)
+    gains = np.array([g for r in chosen for g in r["elytra_gains_mm_s"]], dtype=float)
+    if not len(gains):
+        return []
+    rows = []
+    for name in ELYTRA_ANSWERS:
+        here = answers == name
+        mean = float(gains[here].mean()) if here.any() else math.nan
+        rows.append({"answer": name, "n": int(here.sum()), "share_pct": 100.0 * float(here.mean()), "mean_mm_s": mean})
+    return rows
 
 
 def session_attenuation(records: list[dict]) -> dict:
@@ -289,6 +313,7 @@ def summary(records: list[dict]) -> dict:
         "table_s1_kp_0.5_successful": won,
         "table_s1_match_successful": table_s1_match(won),
         "elytra_gain_kp_0.5": elytra_gain(records),
+        "elytra_by_answer_kp_0.5": elytra_by_answer(records),
         "session_attenuation": session_attenuation(records),
         "stimuli_per_decision": {str(k): v for k, v in stimuli_per_decision(records).items()},
         "turning_by_run_position": turning_by_run_position(records),
@@ -339,6 +364,7 @@ def summary_md(s: dict) -> str:
             f"{low:.2f}-{high:.2f} (Table S2) |"
         )
     lines.append(f"| failures that are time-outs | {s['timeouts']} of {s['failures']} | not reported |")
+    lines += _elytra_answers_md(s.get("elytra_by_answer_kp_0.5") or [])
     by_run = s.get("turning_by_run_position") or []
     if by_run:
         labels = [g["group"] for g in by_run[0]["groups"]]
@@ -385,6 +411,19 @@ def _successful_md(s: dict) -> list[str]:
         f"{'grow' if w['graded'] else 'do not grow'}; {n_won} turns measured against {n_all} over all analysed ones",
         f"and the paper's {PAPER_TABLE_S1_STIMULI}, which its Table S2 implies for the successful ones "
         "(`PAPER_TABLE_S1_STIMULI`).",
+    ]
+
+
+def _elytra_answers_md(rows: list[dict]) -> list[str]:
+    """The elytra gain by the beetle's answer, the most common first: a sentence under the measures' table."""
+    seen = sorted((r for r in rows if r["n"]), key=lambda r: -r["n"])
+    if not seen:
+        return []
+    parts = [f"{r['answer']} {r['share_pct']:.1f} % ({r['mean_mm_s']:.1f} mm/s)" for r in seen]
+    return [
+        "",
+        f"The elytra gain by what the beetle did with each of the {sum(r['n'] for r in seen)} stimuli "
+        f"(`response.ANSWERS`; share, mean gain): {'; '.join(parts)}.",
     ]
 
 

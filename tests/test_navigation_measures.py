@@ -101,9 +101,15 @@ def test_the_elytra_gain_is_the_speed_after_onset_minus_before():
     speed = np.where(t < 2.0, 10.0, 30.0)  # mm/s, jumping at the elytra onset
     x = np.concatenate([[0.0], np.cumsum(speed[1:] * 0.01)])
     trajectory = np.stack([t, x, np.zeros_like(t), np.zeros_like(t)], axis=1)
+    elytra = {"kind": "elytra", "side": "", "frequency_hz": 20.0}
     info = {
         "trajectory": trajectory,
-        "stimuli": [{"time_s": 2.0, "kind": "elytra", "side": "", "frequency_hz": 20.0}],
+        # the first onset has no 0.5 s before it, the last none after: only the middle one is measured
+        "stimuli": [
+            {**elytra, "time_s": 0.2, "answer": "frozen"},
+            {**elytra, "time_s": 2.0, "answer": "answered"},
+            {**elytra, "time_s": 3.8, "answer": "missed"},
+        ],
         "lost_frame_fraction": 0.0,
         "success": True,
         "outcome": "reached",
@@ -112,6 +118,27 @@ def test_the_elytra_gain_is_the_speed_after_onset_minus_before():
     m = trial_metrics(info, Path([[-100.0, 0.0], [100.0, 0.0]]))
     # the 100 ms speed window blurs the jump into both windows by ~1 mm/s
     assert m["elytra_gains_mm_s"] == [pytest.approx(20.0, abs=1.5)]
+    assert m["elytra_answers"] == ["answered"] and m["elytra_stimuli"] == 3  # each gain's own answer
+
+
+def test_the_elytra_gain_is_split_by_what_the_beetle_did_with_the_stimulus():
+    kept = _record(
+        elytra_gains_mm_s=[40.0, 30.0, 0.0, -2.0], elytra_answers=["answered", "answered", "frozen", "missed"]
+    )
+    other_kp = _record(kp=0.25, elytra_gains_mm_s=[90.0], elytra_answers=["answered"])
+    excluded = _record(excluded=True, elytra_gains_mm_s=[90.0], elytra_answers=["answered"])
+    old = _record(elytra_gains_mm_s=[90.0])  # recorded before answers: skipped
+    rows = {r["answer"]: r for r in responses.elytra_by_answer([kept, other_kp, excluded, old])}
+    assert set(rows) == {"answered", "woke", "missed", "frozen", "escaping", "feigned"}  # no "stopped": antenna's
+    assert rows["answered"] == {"answer": "answered", "n": 2, "share_pct": 50.0, "mean_mm_s": 35.0}
+    assert rows["frozen"]["n"] == 1 and rows["frozen"]["mean_mm_s"] == 0.0 and rows["missed"]["share_pct"] == 25.0
+    assert rows["woke"]["n"] == 0 and np.isnan(rows["woke"]["mean_mm_s"])
+    assert responses.elytra_by_answer([old]) == []
+    section = responses.summary_md(responses.summary([kept]))
+    assert (
+        "each of the 4 stimuli" in section
+        and "answered 50.0 % (35.0 mm/s); missed 25.0 % (-2.0 mm/s); frozen 25.0 % (0.0 mm/s)" in section
+    )
 
 
 @pytest.mark.parametrize("clock", ["after_train", "fixed"])
@@ -197,8 +224,8 @@ def test_turns_are_split_by_what_the_beetle_did_with_the_stimulus():
 
 
 def test_the_records_say_what_each_beetle_did_with_each_stimulus():
-    """A simulated sweep's records label every measured antenna stimulus with the response
-    model's answer; a stimulus answered (or woken to) is one that got a turn, and the share of
+    """A simulated sweep's records label every measured antenna and elytra stimulus with the
+    response model's answer; a stimulus answered (or woken to) is one that got a turn, and the share of
     each answer follows the profile's rates (deaf beetles: none of them answer)."""
     from beetle_sim.experiments.calibrate_behaviour import simulate
     from beetle_sim.experiments.protocol import SweepConfig
@@ -208,6 +235,7 @@ def test_the_records_say_what_each_beetle_did_with_each_stimulus():
         config = SweepConfig(beetles=1, trials=6, backend="reduced", response_overrides=overrides)
         records = simulate(config)
         assert all(len(r["turn_answers"]) == len(r["turning_angles_deg"]) for r in records)
+        assert all(len(r["elytra_answers"]) == len(r["elytra_gains_mm_s"]) for r in records)
         return [a for r in records for a in r["turn_answers"]]
 
     default = answers()
@@ -216,6 +244,10 @@ def test_the_records_say_what_each_beetle_did_with_each_stimulus():
     assert set(answers(**awake, antenna_miss_probability=1.0, antenna_stop_probability=0.0)) == {"missed"}
     assert set(answers(**awake, antenna_miss_probability=0.0, antenna_stop_probability=1.0)) == {"stopped"}
     assert set(answers(**awake, antenna_miss_probability=0.0, antenna_stop_probability=0.0)) == {"answered"}
+    deaf_elytra = SweepConfig(
+        beetles=1, trials=6, backend="reduced", response_overrides={**awake, "elytra_miss_probability": 1.0}
+    )
+    assert {a for r in simulate(deaf_elytra) for a in r["elytra_answers"]} == {"missed"}
 
 
 def test_the_runs_that_excluded_trials_say_what_the_beetle_did_deep_in_them():

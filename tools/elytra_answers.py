@@ -4,11 +4,13 @@ speed gain each kind of answer gave (Fig. 1F as issue 12's Done-when 6 measures 
     .venv/bin/python tools/elytra_answers.py [--profile P] [--backend B] [--seed S] [--set NAME=VALUE ...]
 
 Runs the replication protocol (19 beetles x 12 trials, the sweep's design and seeds) in one
-process, as ``beetle-sim sweep --workers 1`` does, and prints the elytra stimuli of the analysed
-Kp 0.5 navigations by the response model's answer (``response.ANSWERS``: answered, frozen,
-missed, escaping, woke, feigned), each with its share and its mean gain: the 100 ms-window speed
-on the captured trajectory over 0.5 s after the onset minus that over 0.5 s before, as the
-records' ``elytra_gains_mm_s`` are. Writes nothing.
+process, as ``beetle-sim sweep --workers 1`` does, and prints ``responses.elytra_by_answer``
+over its records: the elytra stimuli by the response model's answer (``response.ANSWERS``:
+answered, frozen, missed, escaping, woke, feigned), each with its share and its mean gain (the
+records' ``elytra_gains_mm_s``, beside which they carry ``elytra_answers``). Every sweep's report
+gives the same split in a sentence. ``--by-previous`` also splits each answer by the stimulus
+before it (elytra, antenna or none) and prints the two window speeds the gain is the difference
+of (0.5 s before the onset and 0.5 s after) and the fastest 100 ms window after it. Writes nothing.
 """
 
 from __future__ import annotations
@@ -18,11 +20,36 @@ import collections
 
 import numpy as np
 
-from beetle_sim.characterization import capture_speed_gains
+from beetle_sim.characterization import speed_gain_onsets
 from beetle_sim.experiments import protocol
 from beetle_sim.experiments.calibrate_behaviour import simulate
 from beetle_sim.experiments.protocol import ELYTRA_WINDOW_S, SweepConfig
-from beetle_sim.experiments.responses import TABLE_S1_KP
+from beetle_sim.experiments.responses import TABLE_S1_KP, elytra_by_answer, elytra_gain
+from beetle_sim.walker import window_speed
+
+
+def _with_window_speeds(measure):
+    """``trial_metrics`` whose record also holds, per measured elytra onset, the kind of the
+    stimulus before it and the window speeds around it (``elytra_speeds``)."""
+
+    def wrapped(info: dict, path) -> dict:
+        out = measure(info, path)
+        t, xy = info["trajectory"][:, 0], info["trajectory"][:, 1:3]
+        fine = window_speed(t, xy[:, 0], xy[:, 1])
+        span = round(ELYTRA_WINDOW_S / float(np.median(np.diff(t))))
+        stimuli = info["stimuli"]
+        elytra = [(j, s) for j, s in enumerate(stimuli) if s["kind"] == "elytra"]
+        kept = speed_gain_onsets(t, [s["time_s"] for _, s in elytra], ELYTRA_WINDOW_S)
+        out["elytra_speeds"] = []
+        for (j, s), k in zip(elytra, kept, strict=True):
+            if k:
+                i0 = int(np.searchsorted(t, s["time_s"]))
+                before, after = fine[i0 - span : i0], fine[i0 : i0 + span]
+                previous = stimuli[j - 1]["kind"] if j else "none"
+                out["elytra_speeds"].append((previous, before.mean(), after.mean(), after.max()))
+        return out
+
+    return wrapped
 
 
 def main() -> None:
@@ -31,36 +58,31 @@ def main() -> None:
     parser.add_argument("--backend", default="reduced", choices=("reduced", "physics"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--by-previous", action="store_true")
     args = parser.parse_args()
+    if args.by_previous:
+        protocol.trial_metrics = _with_window_speeds(protocol.trial_metrics)
     overrides = {k: float(v) for k, v in (kv.split("=", 1) for kv in args.set)}
-
-    measure = protocol.trial_metrics
-
-    def with_answers(info: dict, path) -> dict:  # the record, and each elytra onset's answer and gain
-        out = measure(info, path)
-        t, xy = info["trajectory"][:, 0], info["trajectory"][:, 1:3]
-        out["elytra_answers"] = [
-            (s["answer"], gain[0])
-            for s in info["stimuli"]
-            if s["kind"] == "elytra" and (gain := capture_speed_gains(t, xy, [s["time_s"]], ELYTRA_WINDOW_S))
-        ]
-        return out
-
-    protocol.trial_metrics = with_answers
     config = SweepConfig(backend=args.backend, profile=args.profile, seed=args.seed, response_overrides=overrides)
     records = simulate(config)
-    chosen = [r for r in records if r["kp"] == TABLE_S1_KP and not r["excluded"]]
-    pairs = [p for r in chosen for p in r["elytra_answers"]]
-    by_answer = collections.defaultdict(list)
-    for answer, gain in pairs:
-        by_answer[answer].append(gain)
-    gains = np.array([g for _, g in pairs])
-    print(f"{args.profile}, {args.backend}, seed {args.seed} {overrides or ''}: {len(pairs)} elytra stimuli")
-    recorded = np.mean([g for r in chosen for g in r["elytra_gains_mm_s"]])
-    print(f"mean gain {gains.mean():.1f} mm/s (the records' elytra_gains_mm_s: {recorded:.1f})")
+    total = elytra_gain(records)
+    print(f"{args.profile}, {args.backend}, seed {args.seed} {overrides or ''}: {total['n']} elytra stimuli")
+    print(f"mean gain {total['mean_mm_s']:.1f} mm/s")
     print("| answer | stimuli | share | mean gain (mm/s) |\n|---|---|---|---|")
-    for answer, values in sorted(by_answer.items(), key=lambda kv: -len(kv[1])):
-        print(f"| {answer} | {len(values)} | {100 * len(values) / len(pairs):.1f} % | {np.mean(values):.1f} |")
+    for row in sorted(elytra_by_answer(records), key=lambda r: -r["n"]):
+        if row["n"]:
+            print(f"| {row['answer']} | {row['n']} | {row['share_pct']:.1f} % | {row['mean_mm_s']:.1f} |")
+    if args.by_previous:
+        groups = collections.defaultdict(list)
+        for r in records:
+            if r["kp"] == TABLE_S1_KP and not r["excluded"]:
+                for answer, (previous, *speeds) in zip(r["elytra_answers"], r["elytra_speeds"], strict=True):
+                    groups[answer, previous].append(speeds)
+        print("\n| answer | stimulus before | stimuli | speed before (mm/s) | after | fastest window after |")
+        print("|---|---|---|---|---|---|")
+        for (answer, previous), rows in sorted(groups.items(), key=lambda kv: -len(kv[1])):
+            before, after, top = np.mean(rows, axis=0)
+            print(f"| {answer} | {previous} | {len(rows)} | {before:.1f} | {after:.1f} | {top:.1f} |")
 
 
 if __name__ == "__main__":
