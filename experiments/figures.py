@@ -10,6 +10,7 @@ from beetle_sim.envs.path import Path as TaskPath
 from beetle_sim.experiments.analysis import analysed, load_paper_table_s2, pair_records
 from beetle_sim.experiments.plotting import draw_sheet, pyplot, save
 from beetle_sim.experiments.protocol import KPS, T_UPDATES
+from beetle_sim.experiments.responses import S5C_GROUP, elytra_attenuation, s5c_shown
 
 KP_COLORS = {0.25: "tab:red", 0.5: "tab:green", 0.75: "tab:blue"}
 
@@ -203,7 +204,7 @@ def figs5(records: list[dict], out: Path) -> Path:
     speed = [
         np.mean([v for r in records if r["trial"] == k for v in r["linear_speed_mm_s"]] or [np.nan]) for k in trials
     ]
-    fig, axes = plt.subplots(1, 3, figsize=(14, 3.5))
+    fig, axes = plt.subplots(1, 4, figsize=(18, 3.5))
     for ax, values, label in (
         (axes[0], success, "success rate (%)"),
         (axes[1], turning, "mean |turning angle| (deg)"),
@@ -212,6 +213,14 @@ def figs5(records: list[dict], out: Path) -> Path:
         ax.plot(np.array(trials) + 1, values, "o-", color="tab:purple")
         ax.set_xlabel("trial index within a beetle's session")
         ax.set_ylabel(label)
+    groups = s5c_shown(elytra_attenuation(records))
+    axes[3].errorbar(
+        [g["last"] for g in groups], [g["mean_mm_s"] for g in groups], yerr=[g["sd_mm_s"] for g in groups],
+        fmt="o-", color="tab:blue", capsize=3,
+    )  # fmt: skip
+    axes[3].set_xlabel(f"elytra stimuli of a session, groups of {S5C_GROUP} (analysed)")
+    axes[3].set_ylabel("elytra speed gain (mm/s)")
+    axes[3].set_title("S5C", fontsize=10)
     fig.suptitle("Fig. S5 (simulated): success and responses across a session", fontsize=11)
     return save(fig, out / "figs5_attenuation.png", dpi=110)
 

@@ -13,7 +13,8 @@ the calibration) measures the simulated beetle the same way:
 - ``elytra_gain``: Fig. 1F's speed gain per elytra stimulus (``protocol.ELYTRA_WINDOW_S``);
   ``elytra_by_answer``: the same gain split by what the beetle did with each stimulus;
 - ``session_attenuation``: Fig. S5A (failures, trials 1-4 against 9-12) and S5B (turning angle
-  per bin, the same groups; pooled Welch t-test);
+  per bin, the same groups; pooled Welch t-test); ``elytra_attenuation``: Fig. S5C (the elytra
+  gain over each beetle's elytra stimuli in order, in groups of twenty);
 - ``stimuli_per_decision``: control effort over the decisions a successful trial took, per
   t_update, all stimuli and antenna stimuli apart;
 - ``turning_by_run_position``: where Table S1's grading goes in the navigations: the turning
@@ -28,6 +29,7 @@ the calibration) measures the simulated beetle the same way:
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -183,6 +185,59 @@ def session_attenuation(records: list[dict]) -> dict:
     }
 
 
+S5C_GROUP = 20
+"""Fig. S5C plots the elytra response "in groups of twenty elytra stimuli"."""
+PAPER_S5C_N = (52, 64)
+"""Fig. S5C's data points per group (52 <= n <= 64)."""
+
+
+def elytra_attenuation(records: list[dict]) -> dict:
+    """Fig. S5C from the sweep: the elytra speed gain over each beetle's session. Read as the
+    paper's caption words it: every beetle's elytra stimuli numbered in the order they came
+    (its analysed trials in session order, every Kp), pooled over beetles in groups of twenty
+    by that number (stimuli 1-20, 21-40, ...): per group n, mean ± SD, and the share of them the
+    beetle answered (answered or woke; records without ``elytra_answers`` give NaN) with their
+    mean gain alone. The trend is the Spearman correlation of the gain with the stimulus's
+    number over every measured stimulus (one-sided: falling). The caption's 52-64 points per
+    group are fewer than 20 x 19 beetles, so the paper kept only some of each group's stimuli;
+    which is not stated."""
+    order = sorted((r for r in records if not r["excluded"]), key=lambda r: (r["beetle"], r["trial"]))
+    index, gains, answers = [], [], []
+    for _, session in itertools.groupby(order, key=lambda r: r["beetle"]):
+        start = len(gains)
+        for r in session:
+            g = r.get("elytra_gains_mm_s", [])
+            gains.extend(g)
+            answers.extend(r.get("elytra_answers", [""] * len(g)))
+        index.extend(range(len(gains) - start))
+    index, gains, answers = np.asarray(index, dtype=int), np.asarray(gains, dtype=float), np.asarray(answers, dtype=str)
+    known = answers != ""
+    groups = []
+    for k in range(int(index.max()) // S5C_GROUP + 1 if len(index) else 0):
+        here = index // S5C_GROUP == k
+        a = gains[here]
+        answering = here & np.isin(answers, ANSWERING)
+        share = 100.0 * answering.sum() / (here & known).sum() if (here & known).any() else math.nan
+        first = k * S5C_GROUP + 1
+        groups.append(
+            {
+                "first": first,
+                "last": first + S5C_GROUP - 1,
+                "n": len(a),
+                "mean_mm_s": float(a.mean()),
+                "sd_mm_s": float(a.std(ddof=1)) if len(a) > 1 else math.nan,
+                "answering_pct": float(share),
+                "answering_mean_mm_s": float(gains[answering].mean()) if answering.any() else math.nan,
+            }
+        )
+    if len(gains) > 2:
+        trend = stats.spearmanr(index, gains, alternative="less")
+        rho, p = float(trend.statistic), float(trend.pvalue)
+    else:
+        rho, p = math.nan, math.nan
+    return {"groups": groups, "spearman_rho": rho, "spearman_p": p, "stimuli": len(gains)}
+
+
 def stimuli_per_decision(records: list[dict]) -> dict[float, dict]:
     """Per t_update, over the analysed successful trials: stimuli per decision, all and antenna."""
     out = {}
@@ -315,6 +370,7 @@ def summary(records: list[dict]) -> dict:
         "elytra_gain_kp_0.5": elytra_gain(records),
         "elytra_by_answer_kp_0.5": elytra_by_answer(records),
         "session_attenuation": session_attenuation(records),
+        "elytra_attenuation": elytra_attenuation(records),
         "stimuli_per_decision": {str(k): v for k, v in stimuli_per_decision(records).items()},
         "turning_by_run_position": turning_by_run_position(records),
         "turning_by_answer": turning_by_answer(records),
@@ -356,6 +412,7 @@ def summary_md(s: dict) -> str:
         + " / ".join(f"{b['early_deg']:.1f} → {b['late_deg']:.1f}" for b in a["turning_by_bin"])
         + f"; smaller late in {a['bins_smaller_late']}/4, pooled Welch p {a['pooled_welch_p']:.3g} | "
         "smaller late, p < 0.05 (Fig. S5B) |",
+        *_s5c_md(s.get("elytra_attenuation")),
     ]
     for t_update, d in s["stimuli_per_decision"].items():
         low, high = PAPER_STIMULI_PER_DECISION[float(t_update)]
@@ -412,6 +469,30 @@ def _successful_md(s: dict) -> list[str]:
         f"and the paper's {PAPER_TABLE_S1_STIMULI}, which its Table S2 implies for the successful ones "
         "(`PAPER_TABLE_S1_STIMULI`).",
     ]
+
+
+def _s5c_md(c: dict | None) -> list[str]:
+    """Fig. S5C's row of the measures' table (summaries written before it have none)."""
+    if not c:
+        return []
+    shown = s5c_shown(c)
+    if not shown:
+        return []
+    means = " / ".join(f"{g['mean_mm_s']:.1f}" for g in shown)
+    ns = ", ".join(str(g["n"]) for g in shown)
+    answered = " / ".join(f"{g['answering_pct']:.0f} % ({g['answering_mean_mm_s']:.1f})" for g in shown)
+    return [
+        f"| elytra speed gain per {S5C_GROUP} elytra stimuli of a session, 1-{S5C_GROUP} → "
+        f"{shown[-1]['first']}-{shown[-1]['last']} (analysed, every Kp; groups of {PAPER_S5C_N[0]} or more; mm/s) | "
+        f"{means} (n {ns}); Spearman ρ {c['spearman_rho']:+.2f}, p {c['spearman_p']:.2g}; answered share (their "
+        f"gain): {answered} | falls (Fig. S5C; {PAPER_S5C_N[0]}-{PAPER_S5C_N[1]} points per group) |"
+    ]
+
+
+def s5c_shown(c: dict) -> list[dict]:
+    """The Fig. S5C groups a report and the figure show: those of at least the paper's fewest
+    points per group (``PAPER_S5C_N``), so that a group is not one beetle's."""
+    return [g for g in c["groups"] if g["n"] >= PAPER_S5C_N[0]]
 
 
 def _elytra_answers_md(rows: list[dict]) -> list[str]:

@@ -141,6 +141,31 @@ def test_the_elytra_gain_is_split_by_what_the_beetle_did_with_the_stimulus():
     )
 
 
+def test_fig_s5c_numbers_each_beetles_elytra_stimuli_across_its_session_in_groups_of_twenty():
+    """Beetle 0: 30 stimuli over trials 0 and 1 (given out of order), a trial between them
+    excluded; beetle 1: 25 in one trial. Stimuli 1-20 of both fall in the first group."""
+    b0_late = _record(trial=1, elytra_gains_mm_s=[10.0] * 10, elytra_answers=["frozen"] * 10)
+    b0_early = _record(trial=0, elytra_gains_mm_s=[40.0] * 20, elytra_answers=["answered"] * 20)
+    b0_skipped = _record(trial=2, excluded=True, elytra_gains_mm_s=[99.0] * 5, elytra_answers=["answered"] * 5)
+    b1 = {**_record(trial=0, elytra_gains_mm_s=[30.0] * 20 + [20.0] * 5), "beetle": 1}  # no answers recorded
+    c = responses.elytra_attenuation([b0_late, b1, b0_skipped, b0_early])
+    first, second = c["groups"]
+    assert c["stimuli"] == 55 and (first["first"], first["last"], second["first"]) == (1, 20, 21)
+    assert first["n"] == 40 and first["mean_mm_s"] == pytest.approx(35.0)
+    assert second["n"] == 15 and second["mean_mm_s"] == pytest.approx((10 * 10.0 + 5 * 20.0) / 15)
+    assert first["answering_pct"] == 100.0 and first["answering_mean_mm_s"] == 40.0  # beetle 1 has no answers
+    assert second["answering_pct"] == 0.0 and np.isnan(second["answering_mean_mm_s"])
+    assert c["spearman_rho"] < 0 and c["spearman_p"] < 1e-6
+    assert responses.s5c_shown(c) == []  # neither group has the paper's 52 points
+    empty = responses.elytra_attenuation([b0_skipped])
+    assert empty["groups"] == [] and empty["stimuli"] == 0 and np.isnan(empty["spearman_rho"])
+    assert "S5C" not in responses.summary_md(responses.summary([b0_late, b0_early]))  # no group of 52
+    three = [
+        {**b0_early, "beetle": b, "elytra_gains_mm_s": [39.0, 41.0] * 10} for b in range(3)
+    ]  # 60 stimuli in the first group: reported
+    assert "| 40.0 (n 60); Spearman" in responses.summary_md(responses.summary(three))
+
+
 @pytest.mark.parametrize("clock", ["after_train", "fixed"])
 def test_the_decision_clock_sets_the_stimuli_per_decision(clock):
     from beetle_sim.experiments.calibrate_behaviour import simulate
