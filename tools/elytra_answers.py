@@ -10,7 +10,9 @@ answered, frozen, missed, escaping, woke, feigned), each with its share and its 
 records' ``elytra_gains_mm_s``, beside which they carry ``elytra_answers``). Every sweep's report
 gives the same split in a sentence. ``--by-previous`` also splits each answer by the stimulus
 before it (elytra, antenna or none) and prints the two window speeds the gain is the difference
-of (0.5 s before the onset and 0.5 s after) and the fastest 100 ms window after it. Writes nothing.
+of (0.5 s before the onset and 0.5 s after) and the fastest 100 ms window after it. ``--trials K``
+lists the K analysed Kp 0.5 trials with the most stimuli the beetle did not answer (neither
+answered nor woke), with their outcome, navigation time and mean gain. Writes nothing.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from beetle_sim.characterization import speed_gain_onsets
 from beetle_sim.experiments import protocol
 from beetle_sim.experiments.calibrate_behaviour import simulate
 from beetle_sim.experiments.protocol import ELYTRA_WINDOW_S, SweepConfig
-from beetle_sim.experiments.responses import TABLE_S1_KP, elytra_by_answer, elytra_gain
+from beetle_sim.experiments.responses import ANSWERING, TABLE_S1_KP, elytra_by_answer, elytra_gain
 from beetle_sim.walker import window_speed
 
 
@@ -59,6 +61,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--by-previous", action="store_true")
+    parser.add_argument("--trials", type=int, default=0, metavar="K")
     args = parser.parse_args()
     if args.by_previous:
         protocol.trial_metrics = _with_window_speeds(protocol.trial_metrics)
@@ -83,6 +86,20 @@ def main() -> None:
         for (answer, previous), rows in sorted(groups.items(), key=lambda kv: -len(kv[1])):
             before, after, top = np.mean(rows, axis=0)
             print(f"| {answer} | {previous} | {len(rows)} | {before:.1f} | {after:.1f} | {top:.1f} |")
+
+    if args.trials:
+        chosen = [r for r in records if r["kp"] == TABLE_S1_KP and not r["excluded"]]
+        silent = [sum(a not in ANSWERING for a in r["elytra_answers"]) for r in chosen]
+        print(f"\n{sum(silent)} unanswered elytra stimuli in {len(chosen)} analysed Kp 0.5 trials; the most:")
+        print("| beetle | trial | outcome | navigation time (s) | elytra stimuli | unanswered | mean gain (mm/s) |")
+        print("|---|---|---|---|---|---|---|")
+        for n, r in sorted(zip(silent, chosen, strict=True), key=lambda nr: -nr[0])[: args.trials]:
+            gains = r["elytra_gains_mm_s"]
+            mean = f"{np.mean(gains):.1f}" if gains else "-"
+            print(
+                f"| {r['beetle']} | {r['trial'] + 1} | {r['outcome']} | {r['navigation_time_s']:.0f} | {len(gains)} "
+                f"| {n} | {mean} |"
+            )
 
 
 if __name__ == "__main__":
