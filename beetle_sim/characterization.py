@@ -140,13 +140,19 @@ def capture_turning_angles(time_s: np.ndarray, heading_rad: np.ndarray, onsets_s
     return angles
 
 
-def speed_gain_onsets(time_s: np.ndarray, onsets_s, window_s: float) -> np.ndarray:
-    """Which onsets ``capture_speed_gains`` measures (a boolean per onset): those with both of
-    their ``window_s`` windows inside the trajectory."""
+def _gain_frames(time_s: np.ndarray, onsets_s, window_s: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """Each onset's frame, whether both of its ``window_s`` windows lie inside the trajectory,
+    and the windows' length in frames."""
     dt = float(np.median(np.diff(time_s))) if len(time_s) > 1 else 0.01
     span = round(window_s / dt)
     frames = np.searchsorted(time_s, list(onsets_s))
-    return (frames >= span) & (frames + span <= len(time_s))
+    return frames, (frames >= span) & (frames + span <= len(time_s)), span
+
+
+def speed_gain_onsets(time_s: np.ndarray, onsets_s, window_s: float) -> np.ndarray:
+    """Which onsets ``capture_speed_gains`` measures (a boolean per onset): those with both of
+    their ``window_s`` windows inside the trajectory."""
+    return _gain_frames(time_s, onsets_s, window_s)[1]
 
 
 def capture_speed_gains(time_s: np.ndarray, xy_mm: np.ndarray, onsets_s, window_s: float) -> list[float]:
@@ -155,13 +161,11 @@ def capture_speed_gains(time_s: np.ndarray, xy_mm: np.ndarray, onsets_s, window_
     windows inside the trajectory are left out (``speed_gain_onsets`` says which)."""
     from beetle_sim.walker import window_speed
 
-    dt = float(np.median(np.diff(time_s))) if len(time_s) > 1 else 0.01
-    span = round(window_s / dt)
-    onsets = np.searchsorted(time_s, list(onsets_s))[speed_gain_onsets(time_s, onsets_s, window_s)]
-    if not len(onsets):
+    frames, kept, span = _gain_frames(time_s, onsets_s, window_s)
+    if not kept.any():
         return []
     fine = window_speed(time_s, xy_mm[:, 0], xy_mm[:, 1])
-    return [float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()) for i0 in onsets]
+    return [float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()) for i0 in frames[kept]]
 
 
 def captured_trajectory(
