@@ -155,17 +155,27 @@ def speed_gain_onsets(time_s: np.ndarray, onsets_s, window_s: float) -> np.ndarr
     return _gain_frames(time_s, onsets_s, window_s)[1]
 
 
-def capture_speed_gains(time_s: np.ndarray, xy_mm: np.ndarray, onsets_s, window_s: float) -> list[float]:
-    """Each onset's speed gain (mm/s) on a captured trajectory: the mean 100 ms-window speed over
-    ``window_s`` after it minus that over ``window_s`` before it (Fig. 1F). Onsets without both
-    windows inside the trajectory are left out (``speed_gain_onsets`` says which)."""
+def capture_window_speeds(time_s: np.ndarray, xy_mm: np.ndarray, onsets_s, window_s: float) -> list[tuple]:
+    """Per onset with both windows inside a captured trajectory (``speed_gain_onsets``): the mean
+    100 ms-window speed (mm/s) over ``window_s`` before it and after it, and the fastest window
+    after it."""
     from beetle_sim.walker import window_speed
 
     frames, kept, span = _gain_frames(time_s, onsets_s, window_s)
     if not kept.any():
         return []
     fine = window_speed(time_s, xy_mm[:, 0], xy_mm[:, 1])
-    return [float(fine[i0 : i0 + span].mean() - fine[i0 - span : i0].mean()) for i0 in frames[kept]]
+    return [
+        (float(fine[i0 - span : i0].mean()), float(fine[i0 : i0 + span].mean()), float(fine[i0 : i0 + span].max()))
+        for i0 in frames[kept]
+    ]
+
+
+def capture_speed_gains(time_s: np.ndarray, xy_mm: np.ndarray, onsets_s, window_s: float) -> list[float]:
+    """Each onset's speed gain (mm/s) on a captured trajectory: the mean 100 ms-window speed over
+    ``window_s`` after it minus that over ``window_s`` before it (Fig. 1F). Onsets without both
+    windows inside the trajectory are left out (``speed_gain_onsets`` says which)."""
+    return [after - before for before, after, _ in capture_window_speeds(time_s, xy_mm, onsets_s, window_s)]
 
 
 def captured_trajectory(

@@ -341,7 +341,7 @@ def adopt_bank(
         old = json.loads(jsonio.dumps(by_index[fresh["index"]]["stats"]))
         now = json.loads(jsonio.dumps(fresh["stats"]))
         # a statistic added since (one the older bank's lines do not hold) is no other simulator
-        differ = sorted(k for k in old if old.get(k) != now.get(k))
+        differ = sorted(k for k in old if old[k] != now.get(k))
         if differ:
             k = differ[0]
             raise ValueError(

@@ -473,9 +473,7 @@ def _successful_md(s: dict) -> list[str]:
 
 def _s5c_md(c: dict | None) -> list[str]:
     """Fig. S5C's row of the measures' table (summaries written before it have none)."""
-    if not c:
-        return []
-    shown = s5c_shown(c)
+    shown = s5c_shown(c) if c else []
     if not shown:
         return []
     means = " / ".join(f"{g['mean_mm_s']:.1f}" for g in shown)

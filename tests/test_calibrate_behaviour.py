@@ -215,7 +215,7 @@ def test_a_small_calibration_runs_end_to_end_and_resumes(tmp_path, tmp_path_fact
     # one parameter more, one log-uniform, two networks per posterior, and other declared data:
     # the installed data and Fig. 1F's elytra gain
     data = tmp_path_factory.mktemp("declared") / "data.json"  # outside the working folder, which stays clean
-    declared = json.loads((assets_dir() / "calibration_data.json").read_text())
+    declared = json.loads((assets_dir() / cb.DATA_FILE).read_text())
     fig1f = {"name": "fig1f/elytra_gain_mm_s", "value": 40.0, "t_update_s": None, "source": "Fig. 1F"}
     data.write_text(json.dumps({**declared, "targets": [*declared["targets"], fig1f]}))
     free = ("--free", "escape_speed_mm_s", "--log-prior", "run_tau_s", "--networks", "2", "--data", str(data))

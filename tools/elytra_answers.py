@@ -22,33 +22,27 @@ import collections
 
 import numpy as np
 
-from beetle_sim.characterization import speed_gain_onsets
+from beetle_sim.characterization import capture_window_speeds, speed_gain_onsets
 from beetle_sim.experiments import protocol
 from beetle_sim.experiments.calibrate_behaviour import simulate
 from beetle_sim.experiments.protocol import ELYTRA_WINDOW_S, SweepConfig
 from beetle_sim.experiments.responses import ANSWERING, TABLE_S1_KP, elytra_by_answer, elytra_gain
-from beetle_sim.walker import window_speed
 
 
 def _with_window_speeds(measure):
     """``trial_metrics`` whose record also holds, per measured elytra onset, the kind of the
-    stimulus before it and the window speeds around it (``elytra_speeds``)."""
+    stimulus before it and its window speeds (``characterization.capture_window_speeds``)."""
 
     def wrapped(info: dict, path) -> dict:
         out = measure(info, path)
         t, xy = info["trajectory"][:, 0], info["trajectory"][:, 1:3]
-        fine = window_speed(t, xy[:, 0], xy[:, 1])
-        span = round(ELYTRA_WINDOW_S / float(np.median(np.diff(t))))
         stimuli = info["stimuli"]
-        elytra = [(j, s) for j, s in enumerate(stimuli) if s["kind"] == "elytra"]
-        kept = speed_gain_onsets(t, [s["time_s"] for _, s in elytra], ELYTRA_WINDOW_S)
-        out["elytra_speeds"] = []
-        for (j, s), k in zip(elytra, kept, strict=True):
-            if k:
-                i0 = int(np.searchsorted(t, s["time_s"]))
-                before, after = fine[i0 - span : i0], fine[i0 : i0 + span]
-                previous = stimuli[j - 1]["kind"] if j else "none"
-                out["elytra_speeds"].append((previous, before.mean(), after.mean(), after.max()))
+        elytra = [j for j, s in enumerate(stimuli) if s["kind"] == "elytra"]
+        onsets = [stimuli[j]["time_s"] for j in elytra]
+        kept = speed_gain_onsets(t, onsets, ELYTRA_WINDOW_S)
+        previous = [stimuli[j - 1]["kind"] if j else "none" for j, k in zip(elytra, kept, strict=True) if k]
+        speeds = capture_window_speeds(t, xy, onsets, ELYTRA_WINDOW_S)
+        out["elytra_speeds"] = [(p, *v) for p, v in zip(previous, speeds, strict=True)]
         return out
 
     return wrapped
