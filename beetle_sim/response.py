@@ -96,7 +96,9 @@ class ResponseParams:
     rise_tau_s: float = 0.0267
     """Fitted: time constant of the rise, from ``rise_time_s`` and ``latency_s``."""
     decay_tau_s: float = 0.08
-    """Assumption: decay after the train ends (not shown in the paper)."""
+    """Assumption: decay of the turn after the train ends (not shown in the paper: Fig. 1D gives the
+    rise and the saturated level). A turn that outlasts the 0.6 s window adds to the heading change
+    beyond what Table S1 measures. Bracket 0.05-1.0 s (``assets/profiles/prior.json``)."""
     turn_run_mm_per_deg: float = 0.2
     """Assumption: forward speed gained per deg/s of induced turning: "turns with a forward
     run" (3.3; cockroaches, Erickson et al. 2015)."""

@@ -23,6 +23,7 @@ from beetle_sim.response import (
     SessionState,
     draw_traits,
     load_response_params,
+    train_response_integral,
 )
 
 DT = 0.002
@@ -334,3 +335,21 @@ def test_the_gain_sd_scale_scales_the_spread_of_the_responses(params):
         replace(params, gain_sd_scale=-0.1)
     with pytest.raises(ValueError, match="escape_answer_probability"):
         replace(params, escape_answer_probability=1.5)
+
+
+def test_a_turn_that_outlasts_its_train_goes_on_past_table_s1s_window(params):
+    """``decay_tau_s``: how long a turn goes on after its 400 ms train. Table S1's 0.6 s window
+    sees almost all of a turn that ends with its train, and only part of one that fades slowly."""
+    window, full = 0.6, 3.0
+    seen = {}
+    for tau in (0.08, 0.4):
+        model = _model(replace(params, decay_tau_s=tau))
+        model.deliver([0], [AntennaStimulus("left", 30.0)])
+        yaw, _ = model.advance([0], [round(full / DT)])
+        heading = np.cumsum(yaw[0]) * DT  # the s1 beetle, wander off: the turn alone
+        seen[tau] = heading[round(window / DT) - 1] / heading[-1]
+        kernel = (params.latency_s, params.rise_tau_s, 0.4, tau)
+        assert seen[tau] == pytest.approx(
+            train_response_integral(window, *kernel) / train_response_integral(full, *kernel), rel=0.01
+        )
+    assert seen[0.08] > 0.95 and seen[0.4] < 0.7
