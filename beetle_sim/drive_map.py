@@ -8,6 +8,11 @@ Drives are kept on the diamond |forward| + |turn| <= 1, where neither side's dri
 there the drive -> motion map is one-to-one (speed and yaw rate grow together along a ray), so
 it has an inverse to learn. The network's form makes the map mirror-symmetric (the turn drive
 is odd in the yaw rate) and exact at rest (no motion -> no drive).
+
+It is learned for forward walking. A backward walk (a desired speed below 0) takes the mirrored
+drive: the forward drive of the same speed, negated, and the same turn drive. The body is
+symmetric front to back to within a few per cent: at drive (-f, t) it walks at minus the speed and
+turns at the yaw rate of (f, t) (``tests/test_drive_map.py``).
 """
 
 from __future__ import annotations
@@ -52,16 +57,20 @@ class DriveMap:
         return h
 
     def __call__(self, speed_mm_s, yaw_deg_s) -> tuple[np.ndarray, np.ndarray]:
-        """Drive (forward, turn) arrays for desired forward speed (mm/s) and yaw rate (deg/s)."""
-        v = np.maximum(np.asarray(speed_mm_s, dtype=float), 0.0) / SPEED_SCALE_MM_S
+        """Drive (forward, turn) arrays for desired forward speed (mm/s; below 0 walks backwards,
+        by the mirrored drive) and yaw rate (deg/s)."""
+        speed = np.asarray(speed_mm_s, dtype=float)
+        backwards = speed < 0
+        v = np.abs(speed) / SPEED_SCALE_MM_S
         w = np.asarray(yaw_deg_s, dtype=float) / YAW_SCALE_DEG_S
-        v, w = np.broadcast_arrays(v, w)
+        v, w, backwards = np.broadcast_arrays(v, w, backwards)
         x = np.stack([v.ravel(), w.ravel()], axis=1)
         mirrored = x * [1.0, -1.0]
         out, out_m, rest = self._net(x), self._net(mirrored), self._rest
         forward = 0.5 * (out[:, 0] + out_m[:, 0]) - rest[0, 0]
         turn = 0.5 * (out[:, 1] - out_m[:, 1])
         forward, turn = project_to_diamond(np.maximum(forward, 0.0), turn)
+        forward = np.where(backwards.ravel(), -forward, forward)
         return forward.reshape(v.shape), turn.reshape(v.shape)
 
     def to_json(self) -> dict:

@@ -18,7 +18,8 @@ response over the turn window, the beetle's own heading wander over it (an Ornst
 yaw rate, integrated exactly), beetle and stimulus gain variability, the session's attenuation
 as the protocol's stimuli accumulate, and the responses that fail (``antenna_miss_probability``:
 no turn, the wander alone; ``antenna_stop_probability``: the beetle stops, no turn and no
-wander; both times the session's ``failure_fatigue``), drawn from their own random numbers, so
+wander; ``antenna_backup_probability``: it walks backwards, no turn, the wander alone; each
+times the session's ``failure_fatigue``), drawn from their own random numbers, so
 that without them nothing else changes. Freezes and escapes, which depend on the time between
 stimuli, are not emulated (``characterize`` runs them).
 """
@@ -150,13 +151,21 @@ def emulated_angles(
     )
     saturated = np.maximum(saturated, 0.0)
     commanded = sign * saturated * gain * emu.attenuation * integral + emu.wander_deg
-    if params.antenna_miss_probability > 0 or params.antenna_stop_probability > 0:
-        # As ResponseModel._answered: the miss first, the stop in the next slice of the same uniform.
+    if (
+        params.antenna_miss_probability > 0
+        or params.antenna_stop_probability > 0
+        or params.antenna_backup_probability > 0
+    ):
+        # As ResponseModel._answered: the miss first, the stop and the backing in the next slices
+        # of the same uniform. A beetle backing up does not turn: its heading wanders, as in a miss.
         fatigue = 1.0 + params.failure_fatigue * emu.lost
         miss = np.minimum(params.antenna_miss_probability * fatigue, 1.0)
         stop = np.minimum(params.antenna_stop_probability * fatigue, 1.0 - miss)
+        back = np.minimum(params.antenna_backup_probability * fatigue, 1.0 - miss - stop)
         u = emu.u_failure
-        commanded = np.where(u < miss, emu.wander_deg, np.where(u < miss + stop, 0.0, commanded))
+        failed = np.where(u < miss + stop, 0.0, emu.wander_deg)
+        failed = np.where(u < miss, emu.wander_deg, failed)
+        commanded = np.where(u < miss + stop + back, failed, commanded)
     if realisation is None:
         return commanded
     return realise(commanded, realisation) + realisation["residual_sd_deg"] * emu.z_realisation

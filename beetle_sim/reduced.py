@@ -147,8 +147,15 @@ class ReducedBody:
 
     def lookup(self, speed_mm_s: np.ndarray, yaw_deg_s: np.ndarray) -> np.ndarray:
         """(2, ...) steady speed (mm/s) and yaw rate (deg/s) for desired speed and yaw arrays,
-        each shaped as the inputs, read bilinearly from the table."""
+        each shaped as the inputs, read bilinearly from the table. A desired speed below 0 (a
+        backward walk) reads the table at its magnitude and walks backwards: the drive map's
+        mirrored drive, which the body realises front-back symmetrically."""
         s_axis, w_axis = MOTION_SPEEDS_MM_S, MOTION_YAWS_DEG_S
+        backwards = speed_mm_s < 0
+        if np.any(backwards):
+            motion = self.lookup(np.abs(speed_mm_s), yaw_deg_s)
+            motion[0] = np.where(backwards, -motion[0], motion[0])
+            return motion
         s = np.clip(speed_mm_s, s_axis[0], s_axis[-1]) - s_axis[0]
         w = np.clip(yaw_deg_s, w_axis[0], w_axis[-1]) - w_axis[0]
         ds, dw = s_axis[1] - s_axis[0], w_axis[1] - w_axis[0]

@@ -32,13 +32,16 @@ from beetle_sim.validation import check_range
 CHANNELS = ("left", "right", "elytra")
 ESCAPE_LOG_SD = 1.0
 """Log-SD of the escape bouts' lengths (assumption; ``ResponseParams.escape_median_s``)."""
-ANSWERS = ("answered", "woke", "missed", "stopped", "frozen", "escaping", "feigned")
+ANSWERS = ("answered", "woke", "missed", "stopped", "frozen", "escaping", "feigned", "backed")
 """What a beetle did with a stimulus (``ResponseModel.last_answer``, an index into this): answered
 it; answered it on waking from a freeze (``woke``); gave no response (``missed``); stopped instead
 of turning (antenna only); was deaf to it, lying ``frozen`` in a freeze it did not wake from or
-running on in an ``escaping`` bout; or, for an elytra stimulus, ``feigned`` death. Labels of the
-draws ``deliver`` makes anyway: recording them changes no result."""
-ANSWERED, WOKE, MISSED, STOPPED, FROZEN, ESCAPING, FEIGNED = range(len(ANSWERS))
+running on in an ``escaping`` bout; for an elytra stimulus, ``feigned`` death; or, for an antenna
+stimulus, walked backwards instead of turning (``backed``). Labels of the draws ``deliver`` makes
+anyway: recording them changes no result."""
+ANSWERED, WOKE, MISSED, STOPPED, FROZEN, ESCAPING, FEIGNED, BACKED = range(len(ANSWERS))
+_EVENT_ARRAYS = ("_ev_time", "_ev_dur", "_ev_yaw", "_ev_speed", "_ev_back")
+"""``ResponseModel``'s arrays of the responses still acting, one slot per response."""
 MAX_REST_S = 86_400.0
 """The longest rest between trials accepted (a day): longer ones are input errors, not sessions."""
 FITTED_FIELDS = (
@@ -237,6 +240,16 @@ class ResponseParams:
     antenna_stop_probability: float = 0.0
     """Chance an antenna stimulus makes the beetle stop (a pause of ``pause_mean_s``) instead of
     turning. Bracket 0-0.2: "stopping" under antenna stimulation (Vo Doan et al. 2018)."""
+    antenna_backup_probability: float = 0.0
+    """Chance an antenna stimulus makes the beetle walk backwards instead of turning (0: never):
+    for the stimulus train and its decay (the antenna response's kernel) its forward walk gives
+    way to a backward one at ``backup_speed_mm_s``, and it does not turn. "Backward walking" under
+    antenna stimulation of *Z. morio* (Vo Doan et al. 2018); raised by the session's fatigue as
+    the miss and the stop are. No rate is published: assumption, bracket 0-0.2 (the stop's)."""
+    backup_speed_mm_s: float = 15.0
+    """Speed of a backward walk set off by an antenna stimulus. Assumption: the free walking pace
+    (``free_speed_mm_s``); bracket 5-40 mm/s (Vo Doan et al. 2018 report the behaviour, not its
+    speed; the body walks backwards as fast as forwards at the mirrored drive, ``drive_map``)."""
     elytra_miss_probability: float = 0.0
     """Chance an elytra stimulus gives no run; bracket 0-0.3 (as the antenna's)."""
     failure_fatigue: float = 0.0
@@ -317,15 +330,19 @@ class ResponseParams:
             "activity_log_sd": (0.0, 3.0),
             "antenna_miss_probability": (0.0, 1.0),
             "antenna_stop_probability": (0.0, 1.0),
+            "antenna_backup_probability": (0.0, 1.0),
+            "backup_speed_mm_s": (0.0, 100.0),
             "elytra_miss_probability": (0.0, 1.0),
             "failure_fatigue": (0.0, 100.0),
         }
         for name, (low, high) in scalar_bounds.items():
             check_range(f"ResponseParams.{name}", getattr(self, name), low, high)
-        if self.antenna_miss_probability + self.antenna_stop_probability > 1.0:
+        failing = self.antenna_miss_probability + self.antenna_stop_probability + self.antenna_backup_probability
+        if failing > 1.0:
             raise ValueError(
-                "ResponseParams.antenna_miss_probability + antenna_stop_probability must be at most 1, got "
-                f"{self.antenna_miss_probability} + {self.antenna_stop_probability}"
+                "ResponseParams.antenna_miss_probability + antenna_stop_probability + antenna_backup_probability "
+                f"must be at most 1, got {self.antenna_miss_probability} + {self.antenna_stop_probability} + "
+                f"{self.antenna_backup_probability}"
             )
 
     def saturated_yaw_rate(self, side: Side | str, frequency_hz) -> np.ndarray:
@@ -641,6 +658,8 @@ class ResponseModel:
         self._ev_dur = np.zeros((k, self._slots))
         self._ev_yaw = np.zeros((k, self._slots))
         self._ev_speed = np.zeros((k, self._slots))
+        self._ev_back = np.zeros((k, self._slots), dtype=bool)
+        """Whether each response is a backward walk (``antenna_backup_probability``)."""
         self._ev_n = np.zeros(k, dtype=int)
         self.last_answer = np.full(k, -1)
         """Each row's answer to its last stimulus, an index into ``ANSWERS`` (-1: none yet)."""
@@ -737,7 +756,7 @@ class ResponseModel:
         )
         z = np.array([self._streams[k][0].standard_normal() for k in rows])
         variation = lognormal_from_normal(z, intra_sd)
-        answered = self._answered(rows, antenna, fatigue)
+        answered, backing = self._answered(rows, antenna, fatigue)
         feigned = self._feign(rows, ~antenna & answered, fatigue)
         answered &= ~feigned
         self.last_answer[rows[feigned]] = FEIGNED
@@ -755,10 +774,10 @@ class ResponseModel:
         speed = np.where(
             antenna | ~answered, 0.0, p.elytra_gain_mm_s * (self.elytra_gain[rows] * variation * multiplier)
         )
-        self._store(rows, np.array([s.duration_s for s in stimuli]), yaw, speed)
+        self._store(rows, np.array([s.duration_s for s in stimuli]), yaw, speed, backing)
         self._run_start_step[rows[answered]] = self._steps_done[rows[answered]]
-        woken = rows[self._paused[rows] & answered]
-        for k in woken:  # an answered stimulus startles a resting beetle into walking
+        woken = rows[self._paused[rows] & (answered | backing)]
+        for k in woken:  # an answered stimulus (or a backward walk) startles a resting beetle into walking
             self._paused[k] = False
             self._next_switch_s[k] = self.time_s[k] + self._walking_bout(k)
         for j in np.flatnonzero(~self._frozen[rows]):  # the session's fatigue moved the freeze hazard
@@ -769,15 +788,18 @@ class ResponseModel:
             self._escape_switch_s[k] = self.time_s[k] + self._calm_bout(k, fatigue[j])
         return yaw, speed
 
-    def _answered(self, rows: np.ndarray, antenna: np.ndarray, fatigue: np.ndarray) -> np.ndarray:
-        """Which of the stimuli on ``rows`` the beetles answer: a frozen beetle wakes (or not; never
-        from a deep freeze), an escaping one answers none; a response may miss, or an antenna
-        stimulus stop the beetle instead (then it pauses). ``fatigue``: the rows' ``fatigue``.
-        Each row's outcome is labelled in ``last_answer``."""
+    def _answered(self, rows: np.ndarray, antenna: np.ndarray, fatigue: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Which of the stimuli on ``rows`` the beetles answer, and which set off a backward walk
+        instead: a frozen beetle wakes (or not; never from a deep freeze), an escaping one answers
+        none; a response may miss, or an antenna stimulus stop the beetle instead (then it pauses)
+        or make it back up. The miss, the stop and the backing take consecutive slices of one
+        uniform number, so without backing every outcome is what it was before it existed.
+        ``fatigue``: the rows' ``fatigue``. Each row's outcome is labelled in ``last_answer``."""
         p = self.params
         u = np.array([self._streams[k][5].random(2) for k in rows]).reshape(len(rows), 2)
         miss = np.minimum(np.where(antenna, p.antenna_miss_probability, p.elytra_miss_probability) * fatigue, 1.0)
         stop = np.where(antenna, np.minimum(p.antenna_stop_probability * fatigue, 1.0 - miss), 0.0)
+        back = np.where(antenna, np.minimum(p.antenna_backup_probability * fatigue, 1.0 - miss - stop), 0.0)
         frozen = self._frozen[rows]
         waking = frozen & ~self._deep[rows] & (u[:, 1] < p.freeze_wake_probability)
         for k in rows[waking]:
@@ -787,12 +809,13 @@ class ResponseModel:
         for k in rows[stopped]:
             self._paused[k] = True
             self._next_switch_s[k] = self.time_s[k] + self._pause_bout(k)
+        backing = ~deaf & (u[:, 0] >= miss + stop) & (u[:, 0] < miss + stop + back)
         self.last_answer[rows] = np.select(
-            [frozen & ~waking, deaf, stopped, u[:, 0] < miss, waking],
-            [FROZEN, ESCAPING, STOPPED, MISSED, WOKE],
+            [frozen & ~waking, deaf, stopped, u[:, 0] < miss, backing, waking],
+            [FROZEN, ESCAPING, STOPPED, MISSED, BACKED, WOKE],
             ANSWERED,
         )
-        return ~deaf & (u[:, 0] >= miss + stop)
+        return ~deaf & (u[:, 0] >= miss + stop + back), backing
 
     def _escape_answers(self, rows: np.ndarray) -> np.ndarray:
         """Which of ``rows`` would answer a stimulus if escaping (``escape_answer_probability``);
@@ -823,17 +846,18 @@ class ResponseModel:
                 )
         return feigning
 
-    def _store(self, rows, duration, yaw, speed) -> None:
+    def _store(self, rows, duration, yaw, speed, back) -> None:
         if np.any(self._ev_n[rows] >= self._slots):
             self._compact()
             if np.any(self._ev_n[rows] >= self._slots):
                 pad = ((0, 0), (0, self._slots))
-                for name in ("_ev_time", "_ev_dur", "_ev_yaw", "_ev_speed"):
+                for name in _EVENT_ARRAYS:
                     setattr(self, name, np.pad(getattr(self, name), pad))
                 self._slots *= 2
         slot = self._ev_n[rows]
         self._ev_time[rows, slot], self._ev_dur[rows, slot] = self.time_s[rows], duration
         self._ev_yaw[rows, slot], self._ev_speed[rows, slot] = yaw, speed
+        self._ev_back[rows, slot] = back
         self._ev_n[rows] += 1
 
     def _expired(self) -> np.ndarray:
@@ -844,7 +868,7 @@ class ResponseModel:
     def _compact(self) -> None:
         keep = ~self._expired() & (np.arange(self._slots)[None, :] < self._ev_n[:, None])
         order = np.argsort(~keep, axis=1, kind="stable")
-        for name in ("_ev_time", "_ev_dur", "_ev_yaw", "_ev_speed"):
+        for name in _EVENT_ARRAYS:
             setattr(self, name, np.take_along_axis(getattr(self, name), order, axis=1))
         self._ev_n = keep.sum(axis=1)
 
@@ -940,6 +964,7 @@ class ResponseModel:
         r = np.arange(m)[:, None]
         live, ev_time, ev_dur = live[r, order], ev_time[r, order], ev_dur[r, order]
         ev_yaw, ev_speed = self._ev_yaw[rows][r, order], self._ev_speed[rows][r, order]
+        ev_back = self._ev_back[rows][r, order]
         # The live responses only, slot by slot (each slot's rows in order), shaped in one call:
         # (live responses, n), every one at every step.
         slots, on = np.nonzero(live.T)
@@ -957,6 +982,11 @@ class ResponseModel:
             induced[on[a:b]] += amp_yaw[a:b] * shape[a:b]
             speed[on[a:b]] += amp_speed[a:b] * shape[a:b]
         speed += p.turn_run_mm_per_deg * np.abs(induced)
+        backs = ev_back[on, slots]
+        if backs.any():  # a backward walk takes over the forward one as its kernel rises
+            backing = np.zeros((m, n))
+            np.maximum.at(backing, on[backs], shape[backs])
+            speed = (1.0 - backing) * speed - backing * p.backup_speed_mm_s
         self.time_s[rows] = times[last]
         self._steps_done[rows] += steps
         self.session.recover_to(self.trial_start_clock_s[rows] + self.time_s[rows], p, rows)

@@ -39,7 +39,7 @@ from beetle_sim.characterization import FREQUENCY_BINS_HZ, frequency_bin, table_
 from beetle_sim.envs.task import UNILATERAL_LIMIT
 from beetle_sim.experiments.protocol import T_UPDATES
 from beetle_sim.reference import load_table_s1
-from beetle_sim.response import ANSWERED, ANSWERS, FEIGNED, STOPPED, WOKE
+from beetle_sim.response import ANSWERED, ANSWERS, BACKED, FEIGNED, STOPPED, WOKE
 from beetle_sim.stimuli import turn_sign
 
 OUTLIER_SD = 2.7
@@ -125,8 +125,8 @@ def elytra_gain(records: list[dict], kp: float | None = TABLE_S1_KP) -> dict:
     return {"mean_mm_s": mean, "sd_mm_s": sd, "n": len(gains), "beetles": len({r["beetle"] for r in chosen})}
 
 
-ELYTRA_ANSWERS = tuple(a for a in ANSWERS if a != ANSWERS[STOPPED])
-"""The answers an elytra stimulus can get (a stop instead of a turn is the antenna's)."""
+ELYTRA_ANSWERS = tuple(a for a in ANSWERS if a not in (ANSWERS[STOPPED], ANSWERS[BACKED]))
+"""The answers an elytra stimulus can get (a stop or a backward walk instead of a turn are the antenna's)."""
 
 
 def elytra_by_answer(records: list[dict], kp: float = TABLE_S1_KP) -> list[dict]:

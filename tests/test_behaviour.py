@@ -12,6 +12,7 @@ from beetle_sim.model_files import assets_dir
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES, load_profile, model_params, split_overrides
 from beetle_sim.response import (
     ANSWERED,
+    BACKED,
     ESCAPING,
     FEIGNED,
     FROZEN,
@@ -247,7 +248,9 @@ def test_model_parameters_are_sorted_into_the_beetle_and_its_capture_or_refused_
 def test_a_bad_profile_is_refused_by_name(tmp_path):
     with pytest.raises(ValueError, match="--profile must be one of s1, prior, calibrated, got 'best'"):
         load_profile("best")
-    with pytest.raises(ValueError, match="antenna_miss_probability \\+ antenna_stop_probability must be at most 1"):
+    with pytest.raises(
+        ValueError, match=r"antenna_miss_probability \+ antenna_stop_probability \+ antenna_backup_probability must be"
+    ):
         ResponseParams(antenna_miss_probability=0.7, antenna_stop_probability=0.5)
 
 
@@ -353,3 +356,23 @@ def test_a_turn_that_outlasts_its_train_goes_on_past_table_s1s_window(params):
             train_response_integral(window, *kernel) / train_response_integral(full, *kernel), rel=0.01
         )
     assert seen[0.08] > 0.95 and seen[0.4] < 0.7
+
+
+def test_an_antenna_stimulus_can_make_the_beetle_back_up_instead_of_turning(params):
+    p = replace(params, antenna_backup_probability=0.3, habituation_per_stimulus=0.0, rest_activity=1.0)
+    model = _model(p, rows=400)
+    rows = np.arange(400)
+    yaw, _ = model.deliver(rows, [AntennaStimulus("left", 25.0)] * 400)
+    backed = model.last_answer == BACKED
+    assert np.array_equal(backed, yaw == 0.0) and not np.any(model.last_answer == MISSED)
+    assert abs(backed.mean() - 0.3) < 4 * np.sqrt(0.3 * 0.7 / 400)
+    turn, speed = model.advance(rows, np.full(400, round(0.3 / DT)))
+    # on the plateau of the train's kernel a backing beetle walks backwards at backup_speed_mm_s
+    assert speed[backed, -1] == pytest.approx(-p.backup_speed_mm_s, rel=0.01)
+    assert np.all(speed[~backed, -1] > 0) and np.all(np.abs(turn[backed]) == 0.0)
+    _, speed = model.advance(rows, np.full(400, round(2.0 / DT)))
+    assert np.all(speed[:, -1] > 0)  # and it walks forwards again once the kernel has decayed
+    with pytest.raises(ValueError, match=r"antenna_backup_probability must be at most 1, got 0.5 \+ 0.3 \+ 0.4"):
+        replace(params, antenna_miss_probability=0.5, antenna_stop_probability=0.3, antenna_backup_probability=0.4)
+    with pytest.raises(ValueError, match="backup_speed_mm_s"):
+        replace(params, backup_speed_mm_s=-1.0)

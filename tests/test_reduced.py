@@ -154,3 +154,23 @@ def test_the_motion_table_is_built_once_per_drive_map_and_follows_its_content():
     np.testing.assert_array_equal(ReducedBody(replace(drive_map, weights=weights)).table, edited.table)
     with pytest.raises(ValueError, match="no calibration grid"):
         ReducedBody(replace(drive_map, meta={}))
+
+
+def test_a_backward_walk_goes_through_the_mirrored_drive_on_both_bodies():
+    """A negative desired speed: the drive map's mirrored drive (the forward drive of that speed,
+    negated) and, on the reduced body, the table's motion at that speed, backwards."""
+    from beetle_sim.drive_map import load_drive_map
+    from beetle_sim.reduced import ReducedBody
+
+    drive_map = load_drive_map()
+    speed, yaw = np.array([20.0, 35.0, 5.0]), np.array([30.0, -10.0, 5.0])
+    ahead, back = drive_map(speed, yaw), drive_map(-speed, yaw)
+    np.testing.assert_array_equal(back[0], -ahead[0])
+    np.testing.assert_array_equal(back[1], ahead[1])
+    assert np.all(back[0] < 0)
+    body = ReducedBody(drive_map)
+    ahead, back = body.lookup(speed, yaw), body.lookup(-speed, yaw)
+    np.testing.assert_array_equal(back[0], -ahead[0])
+    np.testing.assert_array_equal(back[1], ahead[1])
+    mixed = body.lookup(np.array([20.0, -20.0]), np.array([30.0, 30.0]))
+    np.testing.assert_array_equal(mixed[:, 1], back[:, 0])

@@ -168,3 +168,17 @@ def test_an_env_whose_body_blows_up_ends_as_unstable():
         if terminated or truncated:
             break
     assert terminated and info["outcome"] == "unstable" and info["unstable"]
+
+
+@pytest.mark.parametrize(("forward", "turn"), [(0.5, 0.2), (0.8, -0.1), (0.6, 0.0)])
+def test_the_body_walks_backwards_at_the_mirrored_drive_as_it_walks_forwards(walker, forward, turn):
+    """The drive map's backward walk (a negative desired speed) takes the mirrored drive, which is
+    right only as far as the body is symmetric front to back: at (-f, t) minus the speed of (f, t)
+    and the same yaw rate."""
+    from beetle_sim.drive_map import measure_motion
+
+    ahead = measure_motion(walker, forward, turn, 1.0, 3.0, seed=0)
+    back = measure_motion(walker, -forward, turn, 1.0, 3.0, seed=0)
+    assert back[0] < 0 < ahead[0]
+    assert -back[0] == pytest.approx(ahead[0], rel=0.05)
+    assert back[1] == pytest.approx(ahead[1], rel=0.05, abs=1.0)
