@@ -129,7 +129,7 @@ def test_the_elytra_gain_is_split_by_what_the_beetle_did_with_the_stimulus():
     excluded = _record(excluded=True, elytra_gains_mm_s=[90.0], elytra_answers=["answered"])
     old = _record(elytra_gains_mm_s=[90.0])  # recorded before answers: skipped
     rows = {r["answer"]: r for r in responses.elytra_by_answer([kept, other_kp, excluded, old])}
-    assert set(rows) == {"answered", "woke", "missed", "frozen", "escaping", "feigned"}  # no "stopped": antenna's
+    assert set(rows) == {"answered", "woke", "missed", "frozen", "escaping", "feigned"}  # not "stopped", "backed"
     assert rows["answered"] == {"answer": "answered", "n": 2, "share_pct": 50.0, "mean_mm_s": 35.0}
     assert rows["frozen"]["n"] == 1 and rows["frozen"]["mean_mm_s"] == 0.0 and rows["missed"]["share_pct"] == 25.0
     assert rows["woke"]["n"] == 0 and np.isnan(rows["woke"]["mean_mm_s"])
@@ -239,13 +239,14 @@ def test_turns_are_split_by_what_the_beetle_did_with_the_stimulus():
         "stopped": 0,
         "frozen": 0,
         "escaping": 1,
+        "backed": 0,
     }
     assert top["all"]["mean_deg"] == pytest.approx((30.0 + 26.0 - 1.0) / 3) and top["all"]["n"] == 3
     assert top["answering"]["mean_deg"] == pytest.approx(28.0) and top["answering"]["n"] == 2
     assert low["answers"]["missed"] == 1 and low["answering"]["n"] == 0
     assert responses.turning_by_answer([old]) == []
     section = responses.summary_md(responses.summary([won]))
-    assert "| 33-40 | 3 | 33 % | 33 % | 0 % | 0 % | 0 % | 33 % | 18.3 ± " in section
+    assert "| 33-40 | 3 | 33 % | 33 % | 0 % | 0 % | 0 % | 33 % | 0 % | 18.3 ± " in section
 
 
 def test_the_records_say_what_each_beetle_did_with_each_stimulus():
