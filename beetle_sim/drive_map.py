@@ -12,7 +12,7 @@ is odd in the yaw rate) and exact at rest (no motion -> no drive).
 It is learned for forward walking. A backward walk (a desired speed below 0) takes the mirrored
 drive: the forward drive of the same speed, negated, and the same turn drive. The body is
 symmetric front to back to within a few per cent: at drive (-f, t) it walks at minus the speed and
-turns at the yaw rate of (f, t) (``tests/test_drive_map.py``).
+turns at the yaw rate of (f, t) (``tests/test_walk.py``).
 """
 
 from __future__ import annotations
