@@ -42,6 +42,7 @@ from beetle_sim.response import (
     SessionState,
     correlated_sides,
     draw_traits,
+    failure_chances,
     train_response,
     train_response_integral,
 )
@@ -158,13 +159,9 @@ def emulated_angles(
     ):
         # As ResponseModel._answered: the miss first, the stop and the backing in the next slices
         # of the same uniform. A beetle backing up does not turn: its heading wanders, as in a miss.
-        fatigue = 1.0 + params.failure_fatigue * emu.lost
-        miss = np.minimum(params.antenna_miss_probability * fatigue, 1.0)
-        stop = np.minimum(params.antenna_stop_probability * fatigue, 1.0 - miss)
-        back = np.minimum(params.antenna_backup_probability * fatigue, 1.0 - miss - stop)
+        miss, stop, back = failure_chances(params, True, 1.0 + params.failure_fatigue * emu.lost)
         u = emu.u_failure
-        failed = np.where(u < miss + stop, 0.0, emu.wander_deg)
-        failed = np.where(u < miss, emu.wander_deg, failed)
+        failed = np.where((u >= miss) & (u < miss + stop), 0.0, emu.wander_deg)  # a stop: no wander either
         commanded = np.where(u < miss + stop + back, failed, commanded)
     if realisation is None:
         return commanded

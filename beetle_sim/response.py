@@ -577,6 +577,18 @@ class SessionState:
         return state
 
 
+def failure_chances(params: ResponseParams, antenna, fatigue) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each stimulus's chances of a miss, a stop and a backward walk (the last two an antenna's
+    only), times the session's ``fatigue``: consecutive slices of one uniform number, [0, miss)
+    missed, then stopped, then backed. ``ResponseModel`` draws them, ``fit.emulated_angles``
+    emulates them."""
+    p = params
+    miss = np.minimum(np.where(antenna, p.antenna_miss_probability, p.elytra_miss_probability) * fatigue, 1.0)
+    stop = np.where(antenna, np.minimum(p.antenna_stop_probability * fatigue, 1.0 - miss), 0.0)
+    back = np.where(antenna, np.minimum(p.antenna_backup_probability * fatigue, 1.0 - miss - stop), 0.0)
+    return miss, stop, back
+
+
 def train_response(t: np.ndarray, latency_s: float, rise_tau_s: float, duration_s: float, decay_tau_s: float):
     """Unit response to a train starting at t = 0: rise during the train, decay after it."""
     u = np.asarray(t, dtype=float) - latency_s
@@ -797,9 +809,7 @@ class ResponseModel:
         ``fatigue``: the rows' ``fatigue``. Each row's outcome is labelled in ``last_answer``."""
         p = self.params
         u = np.array([self._streams[k][5].random(2) for k in rows]).reshape(len(rows), 2)
-        miss = np.minimum(np.where(antenna, p.antenna_miss_probability, p.elytra_miss_probability) * fatigue, 1.0)
-        stop = np.where(antenna, np.minimum(p.antenna_stop_probability * fatigue, 1.0 - miss), 0.0)
-        back = np.where(antenna, np.minimum(p.antenna_backup_probability * fatigue, 1.0 - miss - stop), 0.0)
+        miss, stop, back = failure_chances(p, antenna, fatigue)
         frozen = self._frozen[rows]
         waking = frozen & ~self._deep[rows] & (u[:, 1] < p.freeze_wake_probability)
         for k in rows[waking]:

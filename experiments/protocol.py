@@ -172,8 +172,11 @@ def trial_metrics(info: dict, path) -> dict:
     samples = np.arange(half, len(t) - half, every)
     speed = np.hypot(*(xy[samples + half] - xy[samples - half]).T) / (t[samples + half] - t[samples - half])
     stimuli = info["stimuli"]
-    onsets = {kind: [s["time_s"] for s in stimuli if s["kind"] == kind] for kind in ("antenna", "elytra")}
     elytra = [s for s in stimuli if s["kind"] == "elytra"]
+    onsets = {
+        "antenna": [s["time_s"] for s in stimuli if s["kind"] == "antenna"],
+        "elytra": [s["time_s"] for s in elytra],
+    }
     angles = capture_turning_angles(t, heading, onsets["antenna"], TURN_WINDOW_S)
     gains = capture_speed_gains(t, xy, onsets["elytra"], ELYTRA_WINDOW_S)
     measured = speed_gain_onsets(t, onsets["elytra"], ELYTRA_WINDOW_S)
