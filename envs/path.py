@@ -114,7 +114,7 @@ class Path:
         n = len(flat)
         everything = np.arange(len(self._seg))
         if n * len(self._seg) <= BRUTE_FORCE_PAIRS:  # a few points: all segments at once, no tree
-            best_seg, best_t, best_d2 = self._nearest(flat, everything[None, :])  # the same ones for all
+            best_seg, best_t, best_d2 = self._nearest_of_all(flat)
             todo = np.arange(0)
         else:
             best_seg, best_t, best_d2 = np.zeros(n, dtype=int), np.zeros(n), np.zeros(n)
@@ -139,7 +139,7 @@ class Path:
         cross = seg[:, 0] * offset[:, 1] - seg[:, 1] * offset[:, 0]
         lateral = np.sign(cross) * np.sqrt(best_d2)
         arc = self._cum[best_seg] + best_t * self._seg_len[best_seg]
-        heading = np.arctan2(seg[:, 1], seg[:, 0])
+        heading = self._seg_heading[best_seg]
         shape = p.shape[:-1]
         return arc.reshape(shape), lateral.reshape(shape), heading.reshape(shape)
 
@@ -150,6 +150,22 @@ class Path:
         best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
         rows = np.arange(len(points))
         return np.broadcast_to(segs, d2.shape)[rows, best], t[rows, best], d2[rows, best]
+
+    def _nearest_of_all(self, points: np.ndarray):
+        """``_nearest`` over every segment: the same numbers, without gathering the segments."""
+        x0, y0, sx, sy, len2 = self._components
+        rel_x, rel_y = points[:, None, 0] - x0, points[:, None, 1] - y0
+        t = np.clip((rel_x * sx + rel_y * sy) / len2, 0.0, 1.0)
+        dx, dy = rel_x - t * sx, rel_y - t * sy
+        d2 = dx * dx + dy * dy
+        best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
+        rows = np.arange(len(points))
+        return best, t[rows, best], d2[rows, best]
+
+    @functools.cached_property
+    def _seg_heading(self) -> np.ndarray:
+        """Each segment's heading (rad)."""
+        return np.arctan2(self._seg[:, 1], self._seg[:, 0])
 
     def _measure(self, points: np.ndarray, segs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each point (n) against its candidate segments (n, c, or 1, c for the same ones for
