@@ -112,9 +112,8 @@ class Path:
         p = np.asarray(xy_mm, dtype=float)
         flat = p.reshape(-1, 2)
         n = len(flat)
-        everything = np.arange(len(self._seg))
         if n * len(self._seg) <= BRUTE_FORCE_PAIRS:  # a few points: all segments at once, no tree
-            best_seg, best_t, best_d2 = self._nearest_of_all(flat)
+            best_seg, best_t, best_d2 = self._nearest(flat)  # every segment, the same for all
             todo = np.arange(0)
         else:
             best_seg, best_t, best_d2 = np.zeros(n, dtype=int), np.zeros(n), np.zeros(n)
@@ -131,9 +130,7 @@ class Path:
             best_seg[done], best_t[done], best_d2[done] = k[certain], t[certain], d2[certain]
             todo = todo[~certain]
         if len(todo):
-            best_seg[todo], best_t[todo], best_d2[todo] = self._nearest(
-                flat[todo], np.broadcast_to(everything, (len(todo), len(everything)))
-            )
+            best_seg[todo], best_t[todo], best_d2[todo] = self._nearest(flat[todo])
         seg = self._seg[best_seg]
         offset = flat - (self._start[best_seg] + best_t[:, None] * seg)
         cross = seg[:, 0] * offset[:, 1] - seg[:, 1] * offset[:, 0]
@@ -143,38 +140,28 @@ class Path:
         shape = p.shape[:-1]
         return arc.reshape(shape), lateral.reshape(shape), heading.reshape(shape)
 
-    def _nearest(self, points: np.ndarray, segs: np.ndarray):
-        """The nearest of candidate segments (n, c, or 1, c for the same ones for all; ascending)
-        of each point: (segment, t, d²)."""
+    def _nearest(self, points: np.ndarray, segs: np.ndarray | None = None):
+        """The nearest of candidate segments (n, c, or 1, c for the same ones for all; ascending;
+        None: every segment) of each point: (segment, t, d²)."""
         t, d2 = self._measure(points, segs)
         best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
         rows = np.arange(len(points))
-        return np.broadcast_to(segs, d2.shape)[rows, best], t[rows, best], d2[rows, best]
-
-    def _nearest_of_all(self, points: np.ndarray):
-        """``_nearest`` over every segment: the same numbers, without gathering the segments."""
-        x0, y0, sx, sy, len2 = self._components
-        rel_x, rel_y = points[:, None, 0] - x0, points[:, None, 1] - y0
-        t = np.clip((rel_x * sx + rel_y * sy) / len2, 0.0, 1.0)
-        dx, dy = rel_x - t * sx, rel_y - t * sy
-        d2 = dx * dx + dy * dy
-        best = np.argmin(d2, axis=1)  # the first minimum: the lowest segment on a tie
-        rows = np.arange(len(points))
-        return best, t[rows, best], d2[rows, best]
+        nearest = best if segs is None else np.broadcast_to(segs, d2.shape)[rows, best]
+        return nearest, t[rows, best], d2[rows, best]
 
     @functools.cached_property
     def _seg_heading(self) -> np.ndarray:
         """Each segment's heading (rad)."""
         return np.arctan2(self._seg[:, 1], self._seg[:, 0])
 
-    def _measure(self, points: np.ndarray, segs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _measure(self, points: np.ndarray, segs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Each point (n) against its candidate segments (n, c, or 1, c for the same ones for
-        all): where along each its nearest point lies (t in [0, 1]) and the squared distance."""
-        x0, y0, sx, sy, len2 = self._components
-        seg_x, seg_y = sx[segs], sy[segs]
-        rel_x, rel_y = points[:, None, 0] - x0[segs], points[:, None, 1] - y0[segs]
-        t = np.clip((rel_x * seg_x + rel_y * seg_y) / len2[segs], 0.0, 1.0)
-        dx, dy = rel_x - t * seg_x, rel_y - t * seg_y
+        all; None: every segment, read without a gather): where along each its nearest point
+        lies (t in [0, 1]) and the squared distance."""
+        x0, y0, sx, sy, len2 = (c if segs is None else c[segs] for c in self._components)
+        rel_x, rel_y = points[:, None, 0] - x0, points[:, None, 1] - y0
+        t = np.clip((rel_x * sx + rel_y * sy) / len2, 0.0, 1.0)
+        dx, dy = rel_x - t * sx, rel_y - t * sy
         return t, dx * dx + dy * dy
 
     @functools.cached_property
@@ -244,7 +231,7 @@ class _CandidateGrid:
         ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
         centres = low + GRID_CELL_MM * (np.stack([ix.ravel(), iy.ravel()], axis=1) + 0.5)
         band = 2 * (GRID_CELL_MM / math.sqrt(2)) * (1 + 1e-9) + 1e-6
-        d = np.sqrt(path._measure(centres, np.arange(len(path._seg))[None, :])[1])  # every segment
+        d = np.sqrt(path._measure(centres)[1])  # every segment
         keep = d <= d.min(axis=1, keepdims=True) + band
         self.count = keep.sum(axis=1)
         order = np.argsort(~keep, axis=1, kind="stable")[:, : self.count.max()]  # kept ones first, ascending
