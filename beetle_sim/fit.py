@@ -152,17 +152,13 @@ def emulated_angles(
     )
     saturated = np.maximum(saturated, 0.0)
     commanded = sign * saturated * gain * emu.attenuation * integral + emu.wander_deg
-    if (
-        params.antenna_miss_probability > 0
-        or params.antenna_stop_probability > 0
-        or params.antenna_backup_probability > 0
-    ):
-        # As ResponseModel._answered: the miss first, the stop and the backing in the next slices
-        # of the same uniform. A beetle backing up does not turn: its heading wanders, as in a miss.
-        miss, stop, back = failure_chances(params, True, 1.0 + params.failure_fatigue * emu.lost)
-        u = emu.u_failure
-        failed = np.where((u >= miss) & (u < miss + stop), 0.0, emu.wander_deg)  # a stop: no wander either
-        commanded = np.where(u < miss + stop + back, failed, commanded)
+    # As ResponseModel._answered: the miss first, the stop and the backing in the next slices of
+    # the same uniform (with all three at 0 no uniform falls in them). A beetle backing up does
+    # not turn: its heading wanders, as in a miss.
+    miss, stop, back = failure_chances(params, True, 1.0 + params.failure_fatigue * emu.lost)
+    u = emu.u_failure
+    failed = np.where((u >= miss) & (u < miss + stop), 0.0, emu.wander_deg)  # a stop: no wander either
+    commanded = np.where(u < miss + stop + back, failed, commanded)
     if realisation is None:
         return commanded
     return realise(commanded, realisation) + realisation["residual_sd_deg"] * emu.z_realisation

@@ -62,8 +62,8 @@ def means(rows: list[list[str]]) -> list[str]:
     """The means row: numbers averaged column by column, the lowest Kp and the bins counted."""
     n = len(rows)
 
-    def mean(col: int, fmt: str = ".1f") -> str:
-        return format(sum(float(r[col]) for r in rows) / n, fmt)
+    def mean(col: int) -> str:
+        return f"{sum(float(r[col]) for r in rows) / n:.1f}"
 
     def mean_of_parts(col: int) -> str:
         parts = [[float(v) for v in r[col].split(" / ")] for r in rows]
