@@ -38,6 +38,9 @@ def save(fig, path: Path, dpi: int = 110, rect=None, layout: bool = True) -> Pat
     already), write and close a figure; return its path."""
     if layout:
         fig.tight_layout(rect=rect)
+        # tight_layout leaves a placeholder layout engine, for which savefig draws the whole
+        # figure once more before drawing it into the file; the layout is done, so drop it.
+        fig.set_layout_engine(None)
     fig.savefig(path, dpi=dpi)
     pyplot().close(fig)
     return path
