@@ -17,6 +17,7 @@ from beetle_sim.experiments.comparison import summarize
 from beetle_sim.experiments.options import (
     add_backend,
     add_design,
+    add_no_figures,
     add_profile,
     add_seed,
     add_workers,
@@ -24,7 +25,7 @@ from beetle_sim.experiments.options import (
     output_folder,
 )
 from beetle_sim.experiments.protocol import T_UPDATES, SweepConfig
-from beetle_sim.experiments.report import success_text, write_sweep_outputs
+from beetle_sim.experiments.report import figures_text, success_text, write_sweep_outputs
 from beetle_sim.experiments.sweep import one_sweep
 
 
@@ -42,6 +43,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     add_design(p)
     add_workers(p)
     add_seed(p)
+    add_no_figures(p)
     p.add_argument("--out", type=output_folder, required=True)
     p.set_defaults(run=run_evaluate)
 
@@ -62,14 +64,14 @@ def run_evaluate(args: argparse.Namespace) -> dict:
     )
     with executor(args) as ex:
         records, info = one_sweep(config, args.out, ex)
-    result = write_sweep_outputs(records, config, args.out, info)
+    result = write_sweep_outputs(records, config, args.out, info, args.figures)
     groups = summarize(records, uses_kp=False)
     print(
         f"{meta['algo']} policy ({action_type}) on the {args.backend} backend, {info['trials']} trials in "
         f"{info['wall_s']:.0f} s: success {success_text(groups['all'])} over analysed trials; by t_update "
         + ", ".join(f"{t} s {success_text(groups[str(t)])}" for t in T_UPDATES)
     )
-    print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {len(result['figures'])} figures")
+    print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {figures_text(result)}")
     public = {key: {k: v for k, v in g.items() if not k.startswith("_")} for key, g in groups.items()}
     result.update({**info, "config": config.to_dict(), "by_t_update": public, "algo": meta["algo"]})
     (args.out / "summary.json").write_text(jsonio.dumps(result, indent=1) + "\n")

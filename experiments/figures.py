@@ -225,6 +225,17 @@ def figs5(records: list[dict], out: Path) -> Path:
     return save(fig, out / "figs5_attenuation.png", dpi=110)
 
 
+FILES = (
+    "fig2d_trajectories.png",
+    "fig3a_pairs.png",
+    "fig3b_e_bars.png",
+    "fig3f_frequencies.png",
+    "figs4_turning_distance_speed.png",
+    "figs5_attenuation.png",
+)
+"""The files ``all_figures`` writes into a sweep folder, in its order."""
+
+
 def all_figures(records: list[dict], rows: list[dict], stats: dict, out: Path) -> list[Path]:
     return [
         fig2d(records, out),

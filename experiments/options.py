@@ -98,6 +98,16 @@ def add_workers(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_no_figures(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--no-figures",
+        dest="figures",
+        action="store_false",
+        help="write the tables and the report but draw no figures (~2 s a sweep; headless batches "
+        "of runs); `beetle-sim report` on the folder draws them later from its records",
+    )
+
+
 def executor(args: argparse.Namespace):
     """The ``Executor`` of a command's ``--workers`` and ``--address`` (Ray starts on first use)."""
     from beetle_sim.executor import Executor

@@ -259,7 +259,11 @@ def report_md(
         )
     lines += ["", "## Figures", ""]
     if figures is None:
-        lines += ["Not drawn for this variant of a sweep (`beetle-sim sweep --variant-figures` draws them).", ""]
+        lines += [
+            "Not drawn in this run (`--no-figures`, or a variant of a sweep run without `--variant-figures`): "
+            "`beetle-sim report` on this folder draws them from its records.",
+            "",
+        ]
     for fig in figures or ():
         lines += [f"![{fig.stem}]({fig.name})", ""]
     lines += [
@@ -473,10 +477,17 @@ def compare_md(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def figures_text(result: dict) -> str:
+    """What ``write_sweep_outputs`` drew, for a command's last line."""
+    return f"{len(result['figures'])} figures" if result["figures"] else "no figures (--no-figures)"
+
+
 def write_sweep_outputs(
     records: list[dict], config: SweepConfig, out: Path, sweep_info: dict, draw_figures: bool = True
 ) -> dict:
-    """Write table_s2.csv, comparison.md, report.md and (if ``draw_figures``) the figures into ``out``."""
+    """Write table_s2.csv, comparison.md, report.md and (if ``draw_figures``) the figures into
+    ``out``; without them, figures an earlier run left there are removed, as they are not of
+    these records."""
     rows = analysis.table_s2(records)
     stats = analysis.statistics(records)
     freq = analysis.frequency_summary(records)
@@ -487,6 +498,8 @@ def write_sweep_outputs(
     analysis.write_table_s2(rows, out / "table_s2.csv")
     (out / "comparison.md").write_text(comparison_md(rows))
     figs = figures.all_figures(records, rows, stats, out) if draw_figures else None
+    for name in () if draw_figures else figures.FILES:
+        (out / name).unlink(missing_ok=True)
     sweep_info = {**sweep_info, "discussion": discussion(rows, checks, records, exclusions, outcomes)}
     (out / "report.md").write_text(
         report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes, measured)

@@ -14,6 +14,7 @@ from beetle_sim.experiments.options import (
     add_backend,
     add_controller_settings,
     add_design,
+    add_no_figures,
     add_profile,
     add_seed,
     add_set,
@@ -63,6 +64,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         help="draw the figures in every --vary and --posterior-draws folder too (by default only the main "
         "sweep's and the pooled posterior's are drawn; each folder always has its table and report)",
     )
+    add_no_figures(p)
     p.add_argument("--out", type=output_folder, required=True)
     p.set_defaults(run=run_sweep_cmd)
 
@@ -70,6 +72,8 @@ def register(sub, common: argparse.ArgumentParser) -> None:
 def run_sweep_cmd(args: argparse.Namespace) -> dict:
     # Every --set and --vary value is checked before any sweep runs or any file is written.
     overrides = parse_set(args.set, args.profile)
+    if args.variant_figures and not args.figures:
+        raise ValueError("--variant-figures draws figures and --no-figures draws none: give one of them")
     # The reruns after the sweep, each (label, value, its overrides, its folder): one per --vary
     # value (on top of --set), or one per posterior draw (under --set).
     reruns = [
@@ -133,7 +137,7 @@ def _run(args: argparse.Namespace, config: SweepConfig, reruns: list, ex) -> dic
     records, info = one_sweep(config, args.out, ex)
     if not reruns:
         ex.release()  # the simulation is over: Ray stops while the outputs are written
-    result = write_sweep_outputs(records, config, args.out, info)
+    result = write_sweep_outputs(records, config, args.out, info, args.figures)
     print(
         f"{info['trials']} trials: this run took {info['wall_s']:.0f} s for {info['trials_run']} of them on "
         f"{info['workers']} workers ({info['simulated_per_wall_s']:.0f} simulated s per wall s); "
@@ -143,7 +147,7 @@ def _run(args: argparse.Namespace, config: SweepConfig, reruns: list, ex) -> dic
     print(report.table_s2_text(result["table_s2"]))
     for c in result["findings"]:
         print(f"  [{'x' if c['holds'] else ' '}] {c['finding']}: {c['simulated']}")
-    print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {len(result['figures'])} figures")
+    print(f"wrote {args.out}/table_s2.csv, comparison.md, report.md and {report.figures_text(result)}")
     result.update({**info, "config": config.to_dict()})
 
     done = _rerun(config, reruns, ex, args.variant_figures)
@@ -187,7 +191,8 @@ def _pool_posterior(args: argparse.Namespace, config: SweepConfig, done: list, p
         f"`posterior/draw_K/`): beetles K x {config.beetles} onwards are draw K's.",
     }
     (folder / "pooled").mkdir(exist_ok=True)
-    summary = write_sweep_outputs(pooled, replace(config, beetles=n * config.beetles), folder / "pooled", info)
+    pooled_config = replace(config, beetles=n * config.beetles)
+    summary = write_sweep_outputs(pooled, pooled_config, folder / "pooled", info, args.figures)
     base = {"param": f"(profile {config.profile}: the point estimate)", "value": "", **point}
     rows = [base, *runs, {"param": f"(posterior: {n} draws pooled)", "value": "", **summary}]
     (args.out / "posterior.md").write_text(

@@ -19,7 +19,7 @@ from beetle_sim.experiments.protocol import SweepConfig
 from beetle_sim.experiments.sweep import run_sweep
 from tests.test_executor import _worker_pid
 
-SMALL = ["--beetles", "6", "--trials", "3", "--backend", "reduced"]
+SMALL = ["--beetles", "6", "--trials", "3", "--backend", "reduced", "--no-figures"]  # the tables are compared
 CONFIG = SweepConfig(beetles=6, trials=3, backend="reduced")
 EXE = [sys.executable, "-m", "beetle_sim.experiments.cli"]
 # Nodes that die are noticed within about a second (the default health check takes ~30 s).

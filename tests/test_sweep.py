@@ -75,8 +75,9 @@ def test_tracking_error_is_area_over_length():
 
 
 def _sweep_here(out) -> None:
-    """The SMALL sweep into ``out`` in this process (``--workers 1``): run, or resumed."""
-    assert main(["sweep", *SMALL, "--workers", "1", "--out", str(out)]) == 0
+    """The SMALL sweep into ``out`` in this process (``--workers 1``): run, or resumed (its
+    table is what the tests compare: no figures)."""
+    assert main(["sweep", *SMALL, "--workers", "1", "--no-figures", "--out", str(out)]) == 0
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +204,7 @@ def test_sensitivity_run_tabulates_each_variant_and_marks_it(tmp_path, capsys):
     assert f"| {e['analysed']} | {e['analysed'] - e['successes']} | {e['unilateral']} | {e['marker_loss']} |" in rows[1]
     sub = (out / "vary" / "wander_yaw_sd_deg_s=16" / "report.md").read_text()
     assert "| `wander_yaw_sd_deg_s` | 16.0 (varied) |" in sub
-    assert "Not drawn for this variant" in sub and not list((out / "vary").rglob("*.png"))  # by default
+    assert "Not drawn in this run" in sub and not list((out / "vary").rglob("*.png"))  # by default
     assert len(list(out.glob("*.png"))) == len(result["figures"]) == 6  # the main sweep's are drawn
     wander = load_profile("calibrated").overrides["wander_yaw_sd_deg_s"]
     assert f"| `wander_yaw_sd_deg_s` | {wander!r} (profile calibrated) |" in (out / "report.md").read_text()
@@ -360,7 +361,8 @@ def test_a_bad_line_mid_file_is_refused_not_dropped_with_what_follows(tmp_path, 
 def test_set_changes_parameters_together_and_vary_adds_to_them(tmp_path, capsys):
     out = tmp_path / "sweep"
     sets = ["--set", "escape_rate_per_s=0", "--set", "freeze_wake_probability=0"]
-    main([*TINY, "--profile", "calibrated", *sets, "--vary", "rest_activity=0.1", "--out", str(out), "--json"])
+    args = [*TINY, "--profile", "calibrated", *sets, "--vary", "rest_activity=0.1", "--no-figures"]
+    main([*args, "--out", str(out), "--json"])
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert result["config"]["response_overrides"] == {"escape_rate_per_s": 0.0, "freeze_wake_probability": 0.0}
     report = (out / "report.md").read_text()
@@ -389,7 +391,7 @@ def test_a_refused_sweep_leaves_no_folder_behind(tmp_path, capsys):
 
 def test_sweep_outputs_are_strict_json(tmp_path, capsys):
     out = tmp_path / "sweep"
-    main([*TINY, "--out", str(out), "--json"])  # one beetle: the per-pair statistics are undefined
+    main([*TINY, "--no-figures", "--out", str(out), "--json"])  # one beetle: the per-pair statistics are undefined
     printed = capsys.readouterr().out.strip().splitlines()[-1]
     for text in (printed, (out / "summary.json").read_text(), (out / "sweep.json").read_text()):
         _strict_json(text)
@@ -432,9 +434,9 @@ def _finished_tiny(tiny_default, tmp_path):
 
 
 def _tiny_with(tmp_path, *flags) -> tuple[dict, str]:
-    """The tiny sweep with ``flags``: its configuration and its report."""
+    """The tiny sweep with ``flags``: its configuration and its report (no figures)."""
     out = tmp_path / "changed"
-    main([*TINY, *flags, "--out", str(out)])
+    main([*TINY, *flags, "--no-figures", "--out", str(out)])
     return json.loads((out / "sweep.json").read_text())["config"], (out / "report.md").read_text()
 
 
@@ -562,6 +564,29 @@ def test_report_writes_a_finished_sweeps_outputs_again_from_its_records(tmp_path
     assert main(["report", str(out)]) == 0
     assert "simulated by another simulator (digest 0123456789abcdef" in (out / "report.md").read_text()
     assert (out / "table_s2.csv").read_text() == table
+
+
+def test_no_figures_writes_the_tables_and_report_and_report_draws_them_later(tmp_path, tiny_default, capsys):
+    """``--no-figures``: the same table and report, minus the figures (the report says so, and
+    figures an earlier run left are removed, as they are not of these records); ``beetle-sim
+    report`` on the folder then draws them."""
+    from beetle_sim.experiments import figures
+
+    out = _finished_tiny(tiny_default, tmp_path)
+    assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)  # the finished sweep's
+    main([*TINY, "--no-figures", "--out", str(out), "--json"])  # every trial done: nothing simulated
+    printed = capsys.readouterr().out
+    assert "report.md and no figures (--no-figures)" in printed
+    assert json.loads(printed.strip().splitlines()[-1])["figures"] == []
+    assert not list(out.glob("*.png"))
+    assert (out / "table_s2.csv").read_text() == (tiny_default / "table_s2.csv").read_text()
+    text = (out / "report.md").read_text()
+    assert "Not drawn in this run (`--no-figures`" in text and "![fig2d_trajectories]" not in text
+    assert main(["report", str(out)]) == 0
+    assert [p.name for p in out.glob("*.png")] and sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)
+    assert "![fig2d_trajectories](fig2d_trajectories.png)" in (out / "report.md").read_text()
+    err = _refusal(capsys, [*TINY, "--no-figures", "--variant-figures", "--out", str(tmp_path / "both")])
+    assert "--variant-figures draws figures and --no-figures draws none" in err
 
 
 def test_report_refuses_a_folder_that_is_not_a_finished_sweep(tmp_path, tiny_default, capsys):

@@ -126,13 +126,14 @@ def test_the_shipped_policy_loads_and_steers(tmp_path):
 
 def test_evaluate_and_compare_run_the_replication_protocol(tmp_path, capsys):
     policy = assets_dir() / "policies" / "ppo_sine_path.zip"
-    small = ["--beetles", "1", "--trials", "3", "--workers", "1", "--backend", "reduced"]
+    small = ["--beetles", "1", "--trials", "3", "--workers", "1", "--backend", "reduced", "--no-figures"]
     main(["evaluate", "--policy", str(policy), *small, "--out", str(tmp_path / "ev"), "--json"])
     evaluated = _json(capsys)
     assert evaluated["trials"] == 3 and set(evaluated["by_t_update"]) == {"1.0", "1.5", "2.0", "all"}
     for name in ("table_s2.csv", "comparison.md", "report.md", "summary.json"):
         assert (tmp_path / "ev" / name).is_file(), name
     assert "does not use Kp" in (tmp_path / "ev" / "report.md").read_text()
+    assert evaluated["figures"] == [] and not list((tmp_path / "ev").glob("*.png"))  # --no-figures
     main(["sweep", *small, "--out", str(tmp_path / "pc"), "--json"])
     capsys.readouterr()
     folders = [str(tmp_path / "pc"), str(tmp_path / "ev")]
