@@ -4,6 +4,7 @@ import collections
 import contextlib
 import io
 import json
+import pathlib
 import shutil
 import signal
 import subprocess
@@ -14,6 +15,7 @@ import numpy as np
 import pytest
 
 from beetle_sim.envs import Path
+from beetle_sim.experiments import figures
 from beetle_sim.experiments.analysis import outcome_counts
 from beetle_sim.experiments.cli import main
 from beetle_sim.experiments.protocol import (
@@ -162,18 +164,11 @@ def test_sweep_writes_every_output(small_sweep):
     reference = next(x for x in (assets_dir() / "table_s2_navigation.csv").open() if not x.startswith("#"))
     reference = reference.strip()
     assert header == reference
-    for name in (
-        "comparison.md",
-        "report.md",
-        "fig2d_trajectories.png",
-        "fig3a_pairs.png",
-        "fig3b_e_bars.png",
-        "fig3f_frequencies.png",
-        "figs4_turning_distance_speed.png",
-        "figs5_attenuation.png",
-        "summary.json",
-    ):
+    for name in ("comparison.md", "report.md", *figures.FILES, "summary.json"):
         assert (out / name).stat().st_size > 0, name
+    assert [pathlib.PurePath(f).name for f in result["figures"]] == list(
+        figures.FILES
+    )  # the names --no-figures removes
     report = (out / "report.md").read_text()
     assert load_profile("calibrated").describe() in report  # the default profile, its fit and what it saw
     assert f"profile `calibrated` on `{load_profile('calibrated').fit}` (saw: Table S1" in report
@@ -570,8 +565,6 @@ def test_no_figures_writes_the_tables_and_report_and_report_draws_them_later(tmp
     """``--no-figures``: the same table and report, minus the figures (the report says so, and
     figures an earlier run left are removed, as they are not of these records); ``beetle-sim
     report`` on the folder then draws them."""
-    from beetle_sim.experiments import figures
-
     out = _finished_tiny(tiny_default, tmp_path)
     assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)  # the finished sweep's
     main([*TINY, "--no-figures", "--out", str(out), "--json"])  # every trial done: nothing simulated
