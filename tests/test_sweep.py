@@ -406,7 +406,7 @@ def _flatten(value):
 
 
 def test_the_sweep_prints_table_s2_beside_the_papers(tmp_path, capsys):
-    main([*TINY, "--out", str(tmp_path / "sweep")])
+    main([*TINY, "--no-figures", "--out", str(tmp_path / "sweep")])
     out = capsys.readouterr().out
     assert "success % sim/paper" in out and "track err mm sim/paper" in out
     import re
