@@ -104,7 +104,7 @@ def add_no_figures(parser: argparse.ArgumentParser) -> None:
         dest="figures",
         action="store_false",
         help="write the tables and the report but draw no figures (~2 s a sweep; headless batches "
-        "of runs); `beetle-sim report` on the folder draws them later from its records",
+        "of runs); the same command again without it draws them and runs no trial again",
     )
 
 

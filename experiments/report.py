@@ -260,8 +260,9 @@ def report_md(
     lines += ["", "## Figures", ""]
     if figures is None:
         lines += [
-            "Not drawn in this run (`--no-figures`, or a variant of a sweep run without `--variant-figures`): "
-            "`beetle-sim report` on this folder draws them from its records.",
+            "Not drawn in this run (`--no-figures`; a variant's, without `--variant-figures`). The same command "
+            "again without `--no-figures` (with `--variant-figures` for a variant) draws them and runs no trial "
+            "again; so does `beetle-sim report` on a sweep's own folder.",
             "",
         ]
     for fig in figures or ():

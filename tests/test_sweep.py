@@ -561,23 +561,28 @@ def test_report_writes_a_finished_sweeps_outputs_again_from_its_records(tmp_path
     assert (out / "table_s2.csv").read_text() == table
 
 
-def test_no_figures_writes_the_tables_and_report_and_report_draws_them_later(tmp_path, tiny_default, capsys):
+def test_no_figures_writes_the_tables_and_report_and_the_command_again_draws_them(tmp_path, tiny_default, capsys):
     """``--no-figures``: the same table and report, minus the figures (the report says so, and
-    figures an earlier run left are removed, as they are not of these records); ``beetle-sim
-    report`` on the folder then draws them."""
+    figures an earlier run left are removed, as they are not of these records). The flag is not
+    part of the sweep's configuration: the command again without it resumes the finished sweep,
+    runs no trial and draws them."""
     out = _finished_tiny(tiny_default, tmp_path)
     assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)  # the finished sweep's
-    main([*TINY, "--no-figures", "--out", str(out), "--json"])  # every trial done: nothing simulated
+    records = [record_file(out, 0).read_text()]
+    main([*TINY, "--no-figures", "--out", str(out), "--json"])
     printed = capsys.readouterr().out
+    result = json.loads(printed.strip().splitlines()[-1])
     assert "report.md and no figures (--no-figures)" in printed
-    assert json.loads(printed.strip().splitlines()[-1])["figures"] == []
+    assert result["figures"] == [] and result["trials_run"] == 0
     assert not list(out.glob("*.png"))
     assert (out / "table_s2.csv").read_text() == (tiny_default / "table_s2.csv").read_text()
     text = (out / "report.md").read_text()
     assert "Not drawn in this run (`--no-figures`" in text and "![fig2d_trajectories]" not in text
-    assert main(["report", str(out)]) == 0
-    assert [p.name for p in out.glob("*.png")] and sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)
+    main([*TINY, "--out", str(out), "--json"])
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["trials_run"] == 0
+    assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)
     assert "![fig2d_trajectories](fig2d_trajectories.png)" in (out / "report.md").read_text()
+    assert record_file(out, 0).read_text() == records[0]  # nothing simulated or rewritten
     err = _refusal(capsys, [*TINY, "--no-figures", "--variant-figures", "--out", str(tmp_path / "both")])
     assert "--variant-figures draws figures and --no-figures draws none" in err
 
