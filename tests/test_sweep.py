@@ -166,9 +166,8 @@ def test_sweep_writes_every_output(small_sweep):
     assert header == reference
     for name in ("comparison.md", "report.md", *figures.FILES, "summary.json"):
         assert (out / name).stat().st_size > 0, name
-    assert [pathlib.PurePath(f).name for f in result["figures"]] == list(
-        figures.FILES
-    )  # the names --no-figures removes
+    drawn = [pathlib.PurePath(f).name for f in result["figures"]]
+    assert drawn == list(figures.FILES)  # the names --no-figures removes
     report = (out / "report.md").read_text()
     assert load_profile("calibrated").describe() in report  # the default profile, its fit and what it saw
     assert f"profile `calibrated` on `{load_profile('calibrated').fit}` (saw: Table S1" in report
@@ -568,7 +567,7 @@ def test_no_figures_writes_the_tables_and_report_and_the_command_again_draws_the
     runs no trial and draws them."""
     out = _finished_tiny(tiny_default, tmp_path)
     assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)  # the finished sweep's
-    records = [record_file(out, 0).read_text()]
+    records = record_file(out, 0).read_text()
     main([*TINY, "--no-figures", "--out", str(out), "--json"])
     printed = capsys.readouterr().out
     result = json.loads(printed.strip().splitlines()[-1])
@@ -582,7 +581,7 @@ def test_no_figures_writes_the_tables_and_report_and_the_command_again_draws_the
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["trials_run"] == 0
     assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)
     assert "![fig2d_trajectories](fig2d_trajectories.png)" in (out / "report.md").read_text()
-    assert record_file(out, 0).read_text() == records[0]  # nothing simulated or rewritten
+    assert record_file(out, 0).read_text() == records  # nothing simulated or rewritten
     err = _refusal(capsys, [*TINY, "--no-figures", "--variant-figures", "--out", str(tmp_path / "both")])
     assert "--variant-figures draws figures and --no-figures draws none" in err
 
