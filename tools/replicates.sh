@@ -4,8 +4,9 @@
 # table (tools/replicates_table.py, with the means over the seven).
 # Usage: tools/replicates.sh PREFIX [SWEEP ARGS...]   (from the repository root, after `make test`
 # built .venv), e.g. tools/replicates.sh out/red44 --backend reduced --set decay_tau_s=0.4
-# (~2 min for the seven on the reduced body, ~16 min on the physics). A folder already finished
-# is resumed, which only rewrites its report; one from other arguments is refused by the sweep.
+# (~2 min for the seven on the reduced body, 12-16 min on the physics: 12 min 27 s in stop 46
+# with --no-figures, which the table does not need). A folder already finished is resumed,
+# which only rewrites its report; one from other arguments is refused by the sweep.
 set -euo pipefail
 PREFIX=$1
 shift
