@@ -13,6 +13,15 @@ from beetle_sim.experiments.protocol import KPS, T_UPDATES
 from beetle_sim.experiments.responses import S5C_GROUP, elytra_attenuation, s5c_shown
 
 KP_COLORS = {0.25: "tab:red", 0.5: "tab:green", 0.75: "tab:blue"}
+FILES = {
+    "fig2d": "fig2d_trajectories.png",
+    "fig3a": "fig3a_pairs.png",
+    "fig3b_e": "fig3b_e_bars.png",
+    "fig3f": "fig3f_frequencies.png",
+    "figs4": "figs4_turning_distance_speed.png",
+    "figs5": "figs5_attenuation.png",
+}
+"""The file each figure function writes into a sweep folder, in ``all_figures``'s order."""
 
 
 def draw_path(ax, path: TaskPath) -> None:
@@ -46,7 +55,7 @@ def fig2d(records: list[dict], out: Path) -> Path:
     for ax in axes:
         ax.set_xlabel("x (mm)")
     axes[0].set_ylabel("y (mm)")
-    return save(fig, out / "fig2d_trajectories.png", dpi=110)
+    return save(fig, out / FILES["fig2d"], dpi=110)
 
 
 def fig3a(records: list[dict], out: Path) -> Path:
@@ -65,7 +74,7 @@ def fig3a(records: list[dict], out: Path) -> Path:
             wins = sum(r["success"] for r in trials)
             ax.set_title(f"Kp {kp}, t_update {t_update} s: {wins}/{len(trials)} reached", fontsize=9)
     fig.suptitle("Fig. 3A (simulated): trajectories per pair (grey: failed)", fontsize=11)
-    return save(fig, out / "fig3a_pairs.png", dpi=100)
+    return save(fig, out / FILES["fig3a"], dpi=100)
 
 
 def fig3b_e(rows: list[dict], stats: dict, out: Path) -> Path:
@@ -113,7 +122,7 @@ def fig3b_e(rows: list[dict], stats: dict, out: Path) -> Path:
         ha="center",
         fontsize=8,
     )
-    return save(fig, out / "fig3b_e_bars.png", dpi=110, rect=(0, 0.04, 1, 1))
+    return save(fig, out / FILES["fig3b_e"], dpi=110, rect=(0, 0.04, 1, 1))
 
 
 def fig3f(records: list[dict], out: Path) -> Path:
@@ -138,7 +147,7 @@ def fig3f(records: list[dict], out: Path) -> Path:
     ax.set_title("Fig. 3F (simulated): steering frequencies per Kp", fontsize=10)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
-    return save(fig, out / "fig3f_frequencies.png", dpi=110)
+    return save(fig, out / FILES["fig3f"], dpi=110)
 
 
 def figs4(records: list[dict], out: Path) -> Path:
@@ -186,7 +195,7 @@ def figs4(records: list[dict], out: Path) -> Path:
         ax.set_xticks(range(3), [f"{t} s" for t in T_UPDATES])
         ax.set_xlabel("t_update")
         ax.set_title(f"S4{'B' if 'distance' in key else 'C'}: {label}, every 500 ms", fontsize=10)
-    return save(fig, out / "figs4_turning_distance_speed.png", dpi=110)
+    return save(fig, out / FILES["figs4"], dpi=110)
 
 
 def figs5(records: list[dict], out: Path) -> Path:
@@ -222,18 +231,7 @@ def figs5(records: list[dict], out: Path) -> Path:
     axes[3].set_ylabel("elytra speed gain (mm/s)")
     axes[3].set_title("S5C", fontsize=10)
     fig.suptitle("Fig. S5 (simulated): success and responses across a session", fontsize=11)
-    return save(fig, out / "figs5_attenuation.png", dpi=110)
-
-
-FILES = (
-    "fig2d_trajectories.png",
-    "fig3a_pairs.png",
-    "fig3b_e_bars.png",
-    "fig3f_frequencies.png",
-    "figs4_turning_distance_speed.png",
-    "figs5_attenuation.png",
-)
-"""The files ``all_figures`` writes into a sweep folder, in its order."""
+    return save(fig, out / FILES["figs5"], dpi=110)
 
 
 def all_figures(records: list[dict], rows: list[dict], stats: dict, out: Path) -> list[Path]:

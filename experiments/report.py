@@ -499,8 +499,9 @@ def write_sweep_outputs(
     analysis.write_table_s2(rows, out / "table_s2.csv")
     (out / "comparison.md").write_text(comparison_md(rows))
     figs = figures.all_figures(records, rows, stats, out) if draw_figures else None
-    for name in () if draw_figures else figures.FILES:
-        (out / name).unlink(missing_ok=True)
+    if not draw_figures:
+        for name in figures.FILES.values():
+            (out / name).unlink(missing_ok=True)
     sweep_info = {**sweep_info, "discussion": discussion(rows, checks, records, exclusions, outcomes)}
     (out / "report.md").write_text(
         report_md(config.to_dict(), rows, stats, freq, checks, exclusions, figs, sweep_info, outcomes, measured)

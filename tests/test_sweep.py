@@ -164,10 +164,15 @@ def test_sweep_writes_every_output(small_sweep):
     reference = next(x for x in (assets_dir() / "table_s2_navigation.csv").open() if not x.startswith("#"))
     reference = reference.strip()
     assert header == reference
-    for name in ("comparison.md", "report.md", *figures.FILES, "summary.json"):
+    for name in ("comparison.md", "report.md", *figures.FILES.values(), "summary.json"):
         assert (out / name).stat().st_size > 0, name
     drawn = [pathlib.PurePath(f).name for f in result["figures"]]
-    assert drawn == list(figures.FILES)  # the names --no-figures removes
+    assert drawn == list(figures.FILES.values())  # the names --no-figures removes
+    # the published names (the README and results/ link to them)
+    stems = (
+        "fig2d_trajectories fig3a_pairs fig3b_e_bars fig3f_frequencies figs4_turning_distance_speed figs5_attenuation"
+    )
+    assert [pathlib.PurePath(f).stem for f in drawn] == stems.split()
     report = (out / "report.md").read_text()
     assert load_profile("calibrated").describe() in report  # the default profile, its fit and what it saw
     assert f"profile `calibrated` on `{load_profile('calibrated').fit}` (saw: Table S1" in report
@@ -566,7 +571,7 @@ def test_no_figures_writes_the_tables_and_report_and_the_command_again_draws_the
     part of the sweep's configuration: the command again without it resumes the finished sweep,
     runs no trial and draws them."""
     out = _finished_tiny(tiny_default, tmp_path)
-    assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)  # the finished sweep's
+    assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES.values())  # the finished sweep's
     records = record_file(out, 0).read_text()
     main([*TINY, "--no-figures", "--out", str(out), "--json"])
     printed = capsys.readouterr().out
@@ -579,7 +584,7 @@ def test_no_figures_writes_the_tables_and_report_and_the_command_again_draws_the
     assert "Not drawn in this run (`--no-figures`" in text and "![fig2d_trajectories]" not in text
     main([*TINY, "--out", str(out), "--json"])
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["trials_run"] == 0
-    assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES)
+    assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FILES.values())
     assert "![fig2d_trajectories](fig2d_trajectories.png)" in (out / "report.md").read_text()
     assert record_file(out, 0).read_text() == records  # nothing simulated or rewritten
     err = _refusal(capsys, [*TINY, "--no-figures", "--variant-figures", "--out", str(tmp_path / "both")])
