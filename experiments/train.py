@@ -11,6 +11,9 @@ evaluation on held-out beetles of population 2: ``evaluations.npz``, ``best_mode
 final ``model.zip``. Rerunning the same command resumes from the newest checkpoint; a larger
 ``--timesteps`` trains on; other arguments are refused. A resumed run continues the same
 learning but not the same random stream as an uninterrupted one.
+
+``--seeds A..B`` trains once per seed, in parallel on the executor, into ``DIR/seed_S/`` each
+(``beetle_sim.experiments.train_seeds``).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import sys
 import time
 import warnings
 import zipfile
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import get_type_hints
@@ -30,7 +34,7 @@ from typing import get_type_hints
 from beetle_sim import jsonio
 from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
 from beetle_sim.envs.sine_path import OBSERVATION
-from beetle_sim.experiments.options import add_backend, add_profile, add_seed, output_folder
+from beetle_sim.experiments.options import add_backend, add_profile, add_seed, add_workers, executor, output_folder
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES
 
 
@@ -322,21 +326,33 @@ def prepare(config: TrainConfig, out: Path, command: str) -> None:
     path.write_text(json.dumps({**record, "timesteps": config.timesteps, "command": command}, indent=1) + "\n")
 
 
-def _atomic_checkpoints(every: int, out: Path, algo: str):
-    """SB3's checkpoint callback, saving through ``save_checkpoint``."""
+def _atomic_checkpoints(every: int, out: Path, algo: str, on_checkpoint=None, should_stop=None):
+    """SB3's checkpoint callback, saving through ``save_checkpoint``; ``on_checkpoint(steps)`` is
+    called after each save, and training stops at the next step once ``should_stop()``."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class AtomicCheckpoints(BaseCallback):
         def _on_step(self) -> bool:
             if self.n_calls % every == 0:
                 save_checkpoint(self.model, out, algo, self.num_timesteps)
-            return True
+                if on_checkpoint is not None:
+                    on_checkpoint(self.num_timesteps)
+            return should_stop is None or not should_stop()
 
     return AtomicCheckpoints()
 
 
-def train(config: TrainConfig, out: Path, progress_bar: bool = False, command: str = "") -> dict:
-    """Train (or resume training) into ``out``; returns a summary."""
+def train(
+    config: TrainConfig,
+    out: Path,
+    progress_bar: bool = False,
+    command: str = "",
+    on_checkpoint: Callable[[int], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> dict:
+    """Train (or resume training) into ``out``; returns a summary. ``on_checkpoint(steps)`` runs
+    after each checkpoint is saved (``train --seeds`` streams the files back from there);
+    ``should_stop()``, checked every step, ends the training early."""
     import torch
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
@@ -388,7 +404,9 @@ def train(config: TrainConfig, out: Path, progress_bar: bool = False, command: s
                     **algorithm_kwargs(config.hyper()))  # fmt: skip
     callbacks = CallbackList(
         [
-            _atomic_checkpoints(max(config.checkpoint_every // config.envs, 1), out, config.algo),
+            _atomic_checkpoints(
+                max(config.checkpoint_every // config.envs, 1), out, config.algo, on_checkpoint, should_stop
+            ),
             EvalCallback(
                 eval_env,
                 n_eval_episodes=config.eval_episodes,
@@ -462,7 +480,15 @@ def register(sub, common: argparse.ArgumentParser) -> None:
         default=d.vec,
         help="subproc: one env per process; batched: all envs in one numpy batch (reduced backend)",
     )
-    add_seed(p, default=d.seed)
+    seeds = p.add_mutually_exclusive_group()
+    add_seed(seeds, default=d.seed)
+    seeds.add_argument(
+        "--seeds",
+        type=_seed_range,
+        default=None,
+        metavar="A..B",
+        help="train once per seed A to B, each into OUT/seed_S, in parallel on Ray (--workers, --address)",
+    )
     add_backend(p, d.backend)
     add_profile(p)
     add_seed(p, "--population", default=d.population_seed, help="population seed of training beetles")
@@ -474,7 +500,17 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     bar.add_argument("--progress", dest="progress", action="store_true", default=None, help="show a progress bar")
     bar.add_argument("--no-progress", dest="progress", action="store_false")
     p.add_argument("--out", type=output_folder, required=True)
+    add_workers(p)
     p.set_defaults(run=run)
+
+
+def _seed_range(text: str) -> tuple[int, ...]:
+    from beetle_sim.experiments.train_seeds import parse_seeds
+
+    try:
+        return parse_seeds(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -495,6 +531,8 @@ def run(args: argparse.Namespace) -> dict:
     )
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     command = "beetle-sim " + " ".join(sys.argv[1:])
+    if args.seeds is not None:
+        return _run_seeds(config, args, progress, command)
     summary = train(config, args.out, progress_bar=progress, command=command)
     rates = summary.get("eval_success_rate") or [float("nan")]
     print(
@@ -503,3 +541,17 @@ def run(args: argparse.Namespace) -> dict:
         f"wrote {summary['model']}"
     )
     return summary
+
+
+def _run_seeds(config: TrainConfig, args: argparse.Namespace, progress: bool, command: str) -> dict:
+    from beetle_sim.experiments.train_seeds import train_seeds
+
+    result = train_seeds(config, args.seeds, args.out, executor(args), command=command, progress=progress)
+    rates = " / ".join(f"{100 * v:.0f}" for v in result["last_eval_success_rate"].values())
+    mean, sd = result["mean_last_eval_success_rate"], result["sd_last_eval_success_rate"]
+    print(
+        f"{config.algo} ({config.actions}), seeds {args.seeds[0]}..{args.seeds[-1]}: {config.timesteps} steps each; "
+        f"last evaluation success {rates} % (mean {100 * mean:.1f}, SD {100 * sd:.1f}); "
+        f"wrote {args.out}/seed_*/model.zip and {args.out}/seeds.json"
+    )
+    return result

@@ -206,3 +206,83 @@ def test_a_damaged_newest_checkpoint_resumes_from_the_one_before(tmp_path, capsy
     assert json.loads(captured.out.strip().splitlines()[-1])["resumed_from"] == 256
     assert f"checkpoint {newest} is damaged" in captured.err
     assert not list((out / "checkpoints").glob("*.partial.*"))  # saves land whole, under their names
+
+
+def _weights(path):
+    return PolicyController(path).model.policy.state_dict()
+
+
+def _files(folder):
+    """A training folder's files, the TensorBoard event files by their folder (their names hold a
+    time, a host and a process id)."""
+    names = (p.relative_to(folder) for p in folder.rglob("*") if p.is_file())
+    return sorted((n.parent if "tfevents" in n.name else n).as_posix() for n in names)
+
+
+def _same(a, b) -> bool:
+    return all((a[k] == b[k]).all() for k in a)
+
+
+def test_seeds_train_on_ray_each_as_its_own_run_would(tmp_path, capsys):
+    """``train --seeds`` on embedded Ray: seed S's folder holds what ``train --seed S`` writes,
+    the same policy, streamed back by the workers; ``seeds.json`` sums the runs up."""
+    multi, single = tmp_path / "multi", tmp_path / "single"
+    args = ["--algo", "ppo", "--timesteps", "256", *TINY_RUN, *TINY_PPO]
+    main(["train", *args, "--seeds", "3..4", "--workers", "2", "--out", str(multi), "--json"])
+    result = _json(capsys)
+    assert result["seeds"] == [3, 4] and set(result["runs"]) == {"3", "4"}
+    main(["train", *args, "--seed", "4", "--out", str(single)])
+    capsys.readouterr()
+    for seed in (3, 4):
+        folder = multi / f"seed_{seed}"
+        assert _files(folder) == _files(single)
+        assert not list(folder.rglob("*.partial"))
+        summary = json.loads((folder / "summary.json").read_text())
+        assert summary["model"] == str(folder / "model.zip") and summary["timesteps"] == 256
+        assert json.loads((folder / "config.json").read_text())["config"]["seed"] == seed
+    assert _same(_weights(multi / "seed_4" / "model.zip"), _weights(single / "model.zip"))
+    assert not _same(_weights(multi / "seed_3" / "model.zip"), _weights(single / "model.zip"))
+    saved = json.loads((multi / "seeds.json").read_text())
+    assert saved["last_eval_success_rate"].keys() == {"3", "4"} and saved["timesteps"] == 256
+
+
+def test_seeds_cut_after_a_checkpoint_resume_from_it_as_one_run_does(tmp_path, capsys, monkeypatch):
+    """The driver stopped after the first checkpoint reached it (the rest of that run lost, as
+    when it is killed) and the command given again: the run resumes from that checkpoint and
+    ends with the policy of one run stopped there and resumed. Bad ranges name the flag."""
+    from beetle_sim.executor import Executor
+    from beetle_sim.experiments import train_seeds
+
+    multi, single = tmp_path / "multi", tmp_path / "single"
+    args = ["--algo", "ppo", "--timesteps", "512", *TINY_RUN, *TINY_PPO, "--seeds", "1..1", "--workers", "1"]
+    stream = Executor.stream
+
+    def cut(self, fn, units, cpus=1):
+        for item in stream(self, fn, units, cpus):
+            yield item
+            raise KeyboardInterrupt  # after the first item: the 256-step checkpoint
+
+    with monkeypatch.context() as m:
+        m.setattr(Executor, "stream", cut)
+        with pytest.raises(SystemExit) as stopped:
+            main(["train", *args, "--out", str(multi)])
+    assert stopped.value.code == 130 and "rerun the same command to resume" in capsys.readouterr().err
+    folder = multi / "seed_1"
+    assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == ["ppo_256_steps.zip"]
+    assert not (folder / "model.zip").exists()
+    main(["train", *args, "--out", str(multi), "--json"])
+    assert _json(capsys)["runs"]["1"]["resumed_from"] == 256
+    one = ["--algo", "ppo", *TINY_RUN, *TINY_PPO, "--seed", "1", "--out", str(single)]
+    main(["train", *one, "--timesteps", "256"])
+    main(["train", *one, "--timesteps", "512"])
+    capsys.readouterr()
+    assert _same(_weights(folder / "model.zip"), _weights(single / "model.zip"))
+    assert train_seeds.snapshot(folder, "ppo").keys() >= {"config.json", "checkpoints/ppo_512_steps.zip"}
+    assert "checkpoints/ppo_256_steps.zip" not in train_seeds.snapshot(folder, "ppo")
+    for bad in ("4..2", "x..3", "3", "-1..2"):
+        with pytest.raises(SystemExit):
+            main(["train", "--seeds", bad, "--out", str(tmp_path / "bad")])
+        assert "--seeds" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["train", "--seeds", "0..1", "--seed", "2", "--out", str(tmp_path / "bad")])
+    assert "not allowed with argument" in capsys.readouterr().err
