@@ -15,7 +15,8 @@ under the same random actions, beside two bare multi-threaded ``mujoco.rollout``
 ``bare_replay``, the very chunks the env stepped (the same K bodies, start states, warm-starts
 and controls) replayed, and ``bare_batched``, K bodies under the constant bench drive; the ratios
 are to the single physics env above (``physics_batched_vs_env``) and to those ceilings.
-Last, ``ray_scaling``: a batch of physics trials on an embedded Ray instance, 2 CPUs against 1.
+Last, ``ray_scaling``: a batch of physics trials on an embedded Ray instance, 2 CPUs against 1,
+beside ``thread_scaling``, the same batch on 2 threads against 1 in this process without Ray.
 ``--decision-clock`` sets the envs' clock (a step lasts t_update, or t_update plus its train).
 """
 
@@ -223,7 +224,9 @@ def run_ray_scaling(repeats: int, beetles: int = RAY_BEETLES) -> dict:
     """The same batch of physics trials (``beetles`` beetles, one trial each) on an embedded
     Ray instance of two CPUs: as the sweep runs it (one chunk whose bodies step on 2 cores against
     1) and as two single-core tasks of half the beetles each against one task of all of them.
-    Ray's start-up and the workers' imports are outside the timing (a warm-up run first)."""
+    Ray's start-up and the workers' imports are outside the timing (a warm-up run first).
+    Beside them, interleaved, the baseline: the same chunk on 2 threads against 1 in this process,
+    no Ray (``thread_scaling``), what the host's two cores give the physics by themselves."""
     from beetle_sim.executor import Executor
     from beetle_sim.experiments.protocol import SweepConfig, design
     from beetle_sim.experiments.sweep import split
@@ -231,20 +234,28 @@ def run_ray_scaling(repeats: int, beetles: int = RAY_BEETLES) -> dict:
     config = SweepConfig(beetles=beetles, trials=1, profile=BENCH_PROFILE)
     work = [([spec], None) for spec in design(config)]
     halves = split(work, 2)
+    here = Executor(1)  # the same chunks in this process, without Ray: the host's own scaling
+    _time_units(here, [(config, halves[0], 1)], 1)
     with Executor(2) as ex:
         ex.start()
         _time_units(ex, [(config, half, 1) for half in halves], 1)  # both workers import and warm up
-        one, threads, tasks = [], [], []
+        one, threads, tasks, here_one, here_two = [], [], [], [], []
         for _ in range(repeats):
             one.append(_time_units(ex, [(config, work, 1)], 1))
             threads.append(_time_units(ex, [(config, work, 2)], 2))
             tasks.append(_time_units(ex, [(config, half, 1) for half in halves], 1))
+            here_one.append(_time_units(here, [(config, work, 1)], 1))
+            here_two.append(_time_units(here, [(config, work, 2)], 1))
     one_s = statistics.median(one)
+    scaling = one_s / statistics.median(threads)
+    host = statistics.median(here_one) / statistics.median(here_two)
     return {
-        "ray_scaling": one_s / statistics.median(threads),
+        "ray_scaling": scaling,
         "ray_scaling_tasks": one_s / statistics.median(tasks),
         "ray_one_worker_s": one_s,
         "ray_beetles": beetles,
+        "thread_scaling": host,
+        "ray_vs_thread_scaling": scaling / host,
     }
 
 
@@ -347,7 +358,8 @@ def run(args: argparse.Namespace) -> dict:
     print(
         f"ray     {result['ray_scaling']:.2f}x  ({result['ray_beetles']} physics trials on 2 Ray CPUs against 1, "
         f"{result['ray_one_worker_s']:.1f} s on one, the bodies stepped by threads as the sweep does; "
-        f"as two single-core tasks: {result['ray_scaling_tasks']:.2f}x)"
+        f"as two single-core tasks: {result['ray_scaling_tasks']:.2f}x; the same chunk on 2 threads in "
+        f"this process, no Ray: {result['thread_scaling']:.2f}x)"
     )
     print(
         f"walk runs at {100 * result['walk_vs_bare']:.0f} % of bare stepping; the sine-path env adds "

@@ -45,6 +45,7 @@ def test_bench_reports_real_time_factors(capsys):
     main(["bench", "--seconds", "0.5", "--repeats", "1", "--ray-beetles", "2", "--json"])
     result = _last_json(capsys.readouterr().out)
     assert result["ray_beetles"] == 2 and result["ray_scaling"] > 0 and result["ray_scaling_tasks"] > 0
+    assert result["thread_scaling"] > 0  # the baseline beside it, measured in the same run
     assert result["bare_rtf"] > 0 and result["walk_rtf"] > 0 and result["env_rtf"] > 0
     assert result["env_steps_per_s"] > 0 and result["reduced_env_rtf"] > 0 and result["reduced_single_env_rtf"] > 0
     assert 0 < result["walk_vs_bare"] < 1.2  # the CPG costs time on top of bare stepping
