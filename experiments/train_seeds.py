@@ -85,7 +85,8 @@ def write_whole(path: Path, data: bytes) -> None:
 
 
 class _Changes:
-    """The files of a folder that changed since they were last taken (size and mtime)."""
+    """What changed in a folder since it was last taken: the files written (size or mtime new)
+    and those removed (``train`` renames an evaluation log when it resumes)."""
 
     def __init__(self, folder: Path, known: dict[str, bytes]):
         self.folder = folder
@@ -96,25 +97,30 @@ class _Changes:
         info = path.stat()
         return info.st_size, info.st_mtime_ns
 
-    def take(self) -> dict[str, bytes]:
-        out = {}
+    def take(self) -> tuple[dict[str, bytes], list[str]]:
+        written, present = {}, set()
         for path in sorted(p for p in self.folder.rglob("*") if p.is_file()):
             rel = path.relative_to(self.folder).as_posix()
             if rel == SUMMARY or ".partial" in path.name:
                 continue
+            present.add(rel)
             stamp = self._stamp(path)
             if self.seen.get(rel) != stamp:
-                out[rel], self.seen[rel] = path.read_bytes(), stamp
-        return out
+                written[rel], self.seen[rel] = path.read_bytes(), stamp
+        removed = sorted(set(self.seen) - present)
+        for rel in removed:
+            del self.seen[rel]
+        return written, removed
 
 
 _END = object()
 
 
-def train_unit(job: tuple[TrainConfig, dict[str, bytes], str]) -> Iterator[tuple[str, int, dict, dict]]:
+def train_unit(job: tuple[TrainConfig, dict[str, bytes], str]) -> Iterator[tuple[str, int, tuple, dict]]:
     """One executor unit: seed ``job[0].seed`` trained in a folder of its own, laid out from
-    ``job[1]`` (``snapshot``). Yields ``("checkpoint", steps, files, {})`` after each checkpoint
-    and ``("done", steps, files, summary)`` at the end, ``files`` those that changed."""
+    ``job[1]`` (``snapshot``). Yields ``("checkpoint", steps, changes, {})`` after each
+    checkpoint and ``("done", steps, changes, summary)`` at the end, ``changes`` the files
+    written since the last item (path: bytes) and those removed (paths)."""
     from beetle_sim.experiments.train import train
 
     config, files, command = job
@@ -182,11 +188,13 @@ def train_seeds(config: TrainConfig, seeds: tuple[int, ...], out: Path, ex, comm
     )  # fmt: skip
     with ex, bar:
         cpus = unit_cpus(config, ex.nodes())
-        for i, (kind, steps, files, summary) in ex.stream(train_unit, jobs, cpus=cpus):
+        for i, (kind, steps, (written, removed), summary) in ex.stream(train_unit, jobs, cpus=cpus):
             seed = configs[i].seed
             folder = seed_folder(out, seed)
-            for rel, data in files.items():
+            for rel, data in written.items():
                 write_whole(folder / rel, data)
+            for rel in removed:
+                (folder / rel).unlink(missing_ok=True)
             bar.update(max(min(steps, config.timesteps) - done[seed], 0))
             done[seed] = max(done[seed], steps)
             if kind == "done":

@@ -208,6 +208,10 @@ def test_a_damaged_newest_checkpoint_resumes_from_the_one_before(tmp_path, capsy
     assert not list((out / "checkpoints").glob("*.partial.*"))  # saves land whole, under their names
 
 
+SEEDS_RUN = ["--envs", "1", "--checkpoint-every", "128", "--eval-every", "128", "--eval-episodes", "1", "--no-progress"]
+"""With TINY_PPO: a checkpoint and an evaluation at every rollout (128 steps)."""
+
+
 def _weights(path):
     return PolicyController(path).model.policy.state_dict()
 
@@ -227,7 +231,7 @@ def test_seeds_train_on_ray_each_as_its_own_run_would(tmp_path, capsys):
     """``train --seeds`` on embedded Ray: seed S's folder holds what ``train --seed S`` writes,
     the same policy, streamed back by the workers; ``seeds.json`` sums the runs up."""
     multi, single = tmp_path / "multi", tmp_path / "single"
-    args = ["--algo", "ppo", "--timesteps", "256", *TINY_RUN, *TINY_PPO]
+    args = ["--algo", "ppo", "--timesteps", "256", *SEEDS_RUN, *TINY_PPO]
     main(["train", *args, "--seeds", "3..4", "--workers", "2", "--out", str(multi), "--json"])
     result = _json(capsys)
     assert result["seeds"] == [3, 4] and set(result["runs"]) == {"3", "4"}
@@ -247,14 +251,18 @@ def test_seeds_train_on_ray_each_as_its_own_run_would(tmp_path, capsys):
 
 
 def test_seeds_cut_after_a_checkpoint_resume_from_it_as_one_run_does(tmp_path, capsys, monkeypatch):
-    """The driver stopped after the first checkpoint reached it (the rest of that run lost, as
-    when it is killed) and the command given again: the run resumes from that checkpoint and
-    ends with the policy of one run stopped there and resumed. Bad ranges name the flag."""
+    """A run trained on with a larger --timesteps, its driver stopped after the first checkpoint
+    reached it (the rest of that run lost, as when it is killed), then the command given again:
+    it resumes from that checkpoint and ends with the policy of one run resumed at the same
+    steps. What the unit removed (the evaluation log ``train`` renames on resuming) is removed
+    from the driver's folder too. Bad ranges name the flag."""
     from beetle_sim.executor import Executor
     from beetle_sim.experiments import train_seeds
 
     multi, single = tmp_path / "multi", tmp_path / "single"
-    args = ["--algo", "ppo", "--timesteps", "512", *TINY_RUN, *TINY_PPO, "--seeds", "1..1", "--workers", "1"]
+    run = ["--algo", "ppo", *SEEDS_RUN, *TINY_PPO]
+    args = [*run, "--seeds", "1..1", "--workers", "1", "--out", str(multi)]
+    main(["train", *args, "--timesteps", "128"])
     stream = Executor.stream
 
     def cut(self, fn, units, cpus=1):
@@ -265,19 +273,20 @@ def test_seeds_cut_after_a_checkpoint_resume_from_it_as_one_run_does(tmp_path, c
     with monkeypatch.context() as m:
         m.setattr(Executor, "stream", cut)
         with pytest.raises(SystemExit) as stopped:
-            main(["train", *args, "--out", str(multi)])
+            main(["train", *args, "--timesteps", "384"])
     assert stopped.value.code == 130 and "rerun the same command to resume" in capsys.readouterr().err
     folder = multi / "seed_1"
-    assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == ["ppo_256_steps.zip"]
-    assert not (folder / "model.zip").exists()
-    main(["train", *args, "--out", str(multi), "--json"])
+    assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == ["ppo_128_steps.zip", "ppo_256_steps.zip"]
+    assert (folder / "eval" / "evaluations_before_128.npz").is_file()
+    assert not (folder / "eval" / "evaluations.npz").exists()  # renamed by the unit: gone here too
+    main(["train", *args, "--timesteps", "384", "--json"])
     assert _json(capsys)["runs"]["1"]["resumed_from"] == 256
-    one = ["--algo", "ppo", *TINY_RUN, *TINY_PPO, "--seed", "1", "--out", str(single)]
-    main(["train", *one, "--timesteps", "256"])
-    main(["train", *one, "--timesteps", "512"])
+    one = [*run, "--seed", "1", "--out", str(single)]
+    for steps in ("128", "256", "384"):
+        main(["train", *one, "--timesteps", steps])
     capsys.readouterr()
     assert _same(_weights(folder / "model.zip"), _weights(single / "model.zip"))
-    assert train_seeds.snapshot(folder, "ppo").keys() >= {"config.json", "checkpoints/ppo_512_steps.zip"}
+    assert train_seeds.snapshot(folder, "ppo").keys() >= {"config.json", "checkpoints/ppo_384_steps.zip"}
     assert "checkpoints/ppo_256_steps.zip" not in train_seeds.snapshot(folder, "ppo")
     for bad in ("4..2", "x..3", "3", "-1..2"):
         with pytest.raises(SystemExit):
