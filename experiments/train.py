@@ -34,7 +34,7 @@ from typing import get_type_hints
 from beetle_sim import jsonio
 from beetle_sim.controllers.policy import ALGORITHMS, META_ENTRY, algorithm_class
 from beetle_sim.envs.sine_path import OBSERVATION
-from beetle_sim.experiments.options import add_backend, add_profile, add_seed, add_workers, executor, output_folder
+from beetle_sim.experiments.options import add_backend, add_profile, add_seed, add_workers, output_folder
 from beetle_sim.profiles import DEFAULT_PROFILE, PROFILES
 
 
@@ -501,7 +501,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     bar.add_argument("--no-progress", dest="progress", action="store_false")
     p.add_argument("--out", type=output_folder, required=True)
     add_workers(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, workers=None)  # None: not given (2 with --seeds; refused without it)
 
 
 def _seed_range(text: str) -> tuple[int, ...]:
@@ -533,6 +533,11 @@ def run(args: argparse.Namespace) -> dict:
     command = "beetle-sim " + " ".join(sys.argv[1:])
     if args.seeds is not None:
         return _run_seeds(config, args, progress, command)
+    if args.workers is not None or args.address is not None:
+        raise ValueError(
+            "--workers and --address spread several --seeds over Ray; one --seed trains in this process "
+            "(its envs' processes: --envs)"
+        )
     summary = train(config, args.out, progress_bar=progress, command=command)
     rates = summary.get("eval_success_rate") or [float("nan")]
     print(
@@ -544,9 +549,11 @@ def run(args: argparse.Namespace) -> dict:
 
 
 def _run_seeds(config: TrainConfig, args: argparse.Namespace, progress: bool, command: str) -> dict:
+    from beetle_sim.executor import Executor
     from beetle_sim.experiments.train_seeds import train_seeds
 
-    result = train_seeds(config, args.seeds, args.out, executor(args), command=command, progress=progress)
+    ex = Executor(2 if args.workers is None else args.workers, args.address)  # add_workers' default
+    result = train_seeds(config, args.seeds, args.out, ex, command=command, progress=progress)
     rates = " / ".join(f"{100 * v:.0f}" for v in result["last_eval_success_rate"].values())
     mean, sd = result["mean_last_eval_success_rate"], result["sd_last_eval_success_rate"]
     print(

@@ -295,3 +295,7 @@ def test_seeds_cut_after_a_checkpoint_resume_from_it_as_one_run_does(tmp_path, c
     with pytest.raises(SystemExit):
         main(["train", "--seeds", "0..1", "--seed", "2", "--out", str(tmp_path / "bad")])
     assert "not allowed with argument" in capsys.readouterr().err
+    for flag in (["--workers", "2"], ["--address", "127.0.0.1:6390"]):  # one seed: nothing to spread
+        with pytest.raises(SystemExit):
+            main(["train", "--seed", "2", *flag, "--out", str(tmp_path / "bad")])
+        assert "--workers and --address spread several --seeds over Ray" in capsys.readouterr().err
