@@ -8,7 +8,8 @@ instance sized by ``--workers``, a cluster with ``--address``, this process with
 Workers never write ``OUT``. A unit trains in a temporary folder on its own node, laid out from
 what the driver holds of that seed (its ``config.json``, the newest whole checkpoint, the logs),
 and sends back every file that changed each time it saves a checkpoint, and once more when it
-ends. The driver writes each file whole (a partial name, fsynced, renamed into place). So a
+ends, with the names of those it removed. The driver writes each file whole (a partial name,
+fsynced, renamed into place) and removes the removed ones. So a
 cluster needs no shared filesystem, and a run interrupted anywhere (Ctrl-C, the driver killed, a
 node lost) resumes, when the same command is given again, from the newest checkpoint that reached
 the driver; what a unit learnt after it is trained again.
