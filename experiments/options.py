@@ -82,13 +82,18 @@ def output_file(text: str) -> Path:
     return path
 
 
+DEFAULT_WORKERS = 2
+"""``--workers`` when not given: the two cores of the machine this project is measured on."""
+
+
 def add_workers(parser: argparse.ArgumentParser) -> None:
     """``--workers`` and ``--address``: where the command's parallel work runs (``executor``)."""
     parser.add_argument(
         "--workers",
         type=bounded_int(1, MAX_WORKERS),
-        default=2,
-        help="Ray workers of an embedded local Ray instance (default 2); 1 runs in this process, without Ray",
+        default=DEFAULT_WORKERS,
+        help=f"Ray workers of an embedded local Ray instance (default {DEFAULT_WORKERS}); 1 runs in this process, "
+        "without Ray",
     )
     parser.add_argument(
         "--address",

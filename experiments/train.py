@@ -501,7 +501,7 @@ def register(sub, common: argparse.ArgumentParser) -> None:
     bar.add_argument("--no-progress", dest="progress", action="store_false")
     p.add_argument("--out", type=output_folder, required=True)
     add_workers(p)
-    p.set_defaults(run=run, workers=None)  # None: not given (2 with --seeds; refused without it)
+    p.set_defaults(run=run, workers=None)  # not given: DEFAULT_WORKERS with --seeds, refused without
 
 
 def _seed_range(text: str) -> tuple[int, ...]:
@@ -550,9 +550,10 @@ def run(args: argparse.Namespace) -> dict:
 
 def _run_seeds(config: TrainConfig, args: argparse.Namespace, progress: bool, command: str) -> dict:
     from beetle_sim.executor import Executor
+    from beetle_sim.experiments.options import DEFAULT_WORKERS
     from beetle_sim.experiments.train_seeds import train_seeds
 
-    ex = Executor(2 if args.workers is None else args.workers, args.address)  # add_workers' default
+    ex = Executor(DEFAULT_WORKERS if args.workers is None else args.workers, args.address)
     result = train_seeds(config, args.seeds, args.out, ex, command=command, progress=progress)
     rates = " / ".join(f"{100 * v:.0f}" for v in result["last_eval_success_rate"].values())
     mean, sd = result["mean_last_eval_success_rate"], result["sd_last_eval_success_rate"]

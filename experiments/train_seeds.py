@@ -55,23 +55,27 @@ def seed_folder(out: Path, seed: int) -> Path:
     return out / f"seed_{seed}"
 
 
-def snapshot(folder: Path, algo: str) -> dict[str, bytes]:
-    """What a unit needs of a seed's folder to go on as ``train`` would in it: every file but
-    the summary, partial files and the checkpoints older than the newest whole one."""
+def _streamed(folder: Path) -> Iterator[tuple[str, Path]]:
+    """(path relative to ``folder``, path) of the files a unit and its driver exchange: all but
+    the summary and partial files."""
+    for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+        rel = path.relative_to(folder).as_posix()
+        if rel != SUMMARY and ".partial" not in path.name:
+            yield rel, path
+
+
+def snapshot(folder: Path, algo: str) -> tuple[dict[str, bytes], int]:
+    """What a unit needs of a seed's folder to go on as ``train`` would in it (the streamed files
+    but the checkpoints older than the newest whole one), and that checkpoint's steps (0: none)."""
     newest = latest_checkpoint(folder, algo)
-    keep = set()
+    keep, steps = set(), 0
     if newest is not None:
         path, steps = newest
         keep = {path, path.with_name(f"{algo}_replay_buffer_{steps}_steps.pkl")}
-    files = {}
-    for path in sorted(p for p in folder.rglob("*") if p.is_file()):
-        rel = path.relative_to(folder).as_posix()
-        if rel == SUMMARY or ".partial" in path.name:
-            continue
-        if rel.startswith("checkpoints/") and path not in keep:
-            continue
-        files[rel] = path.read_bytes()
-    return files
+    files = {
+        rel: path.read_bytes() for rel, path in _streamed(folder) if not rel.startswith("checkpoints/") or path in keep
+    }
+    return files, steps
 
 
 def write_whole(path: Path, data: bytes) -> None:
@@ -100,10 +104,7 @@ class _Changes:
 
     def take(self) -> tuple[dict[str, bytes], list[str]]:
         written, present = {}, set()
-        for path in sorted(p for p in self.folder.rglob("*") if p.is_file()):
-            rel = path.relative_to(self.folder).as_posix()
-            if rel == SUMMARY or ".partial" in path.name:
-                continue
+        for rel, path in _streamed(self.folder):
             present.add(rel)
             stamp = self._stamp(path)
             if self.seen.get(rel) != stamp:
@@ -119,7 +120,7 @@ _END = object()
 
 def train_unit(job: tuple[TrainConfig, dict[str, bytes], str]) -> Iterator[tuple[str, int, tuple, dict]]:
     """One executor unit: seed ``job[0].seed`` trained in a folder of its own, laid out from
-    ``job[1]`` (``snapshot``). Yields ``("checkpoint", steps, changes, {})`` after each
+    ``job[1]`` (``snapshot``'s files). Yields ``("checkpoint", steps, changes, {})`` after each
     checkpoint and ``("done", steps, changes, summary)`` at the end, ``changes`` the files
     written since the last item (path: bytes) and those removed (paths)."""
     from beetle_sim.experiments.train import train
@@ -180,8 +181,10 @@ def train_seeds(config: TrainConfig, seeds: tuple[int, ...], out: Path, ex, comm
     configs = [replace(config, seed=s) for s in seeds]
     for c in configs:  # another run's folder is refused here, before any work
         prepare(c, seed_folder(out, c.seed), command)
-    jobs = [(c, snapshot(seed_folder(out, c.seed), c.algo), command) for c in configs]
-    done = {c.seed: (latest_checkpoint(seed_folder(out, c.seed), c.algo) or (None, 0))[1] for c in configs}
+    jobs, done = [], {}
+    for c in configs:
+        files, done[c.seed] = snapshot(seed_folder(out, c.seed), c.algo)
+        jobs.append((c, files, command))
     summaries: dict[int, dict] = {}
     bar = tqdm(
         total=len(seeds) * config.timesteps, initial=min(sum(done.values()), len(seeds) * config.timesteps),

@@ -149,12 +149,9 @@ def test_evaluate_and_compare_run_the_replication_protocol(tmp_path, capsys):
 
 
 def test_training_is_deterministic_per_seed(tmp_path, capsys):
-    weights = []
     for name in ("a", "b"):
-        out = tmp_path / name
-        main(["train", "--algo", "ppo", "--timesteps", "256", *TINY_RUN, *TINY_PPO, "--out", str(out)])
-        weights.append(PolicyController(out / "model.zip").model.policy.state_dict())
-    assert all((weights[0][k] == weights[1][k]).all() for k in weights[0])
+        main(["train", "--algo", "ppo", "--timesteps", "256", *TINY_RUN, *TINY_PPO, "--out", str(tmp_path / name)])
+    assert _same(_weights(tmp_path / "a" / "model.zip"), _weights(tmp_path / "b" / "model.zip"))
 
 
 def test_batched_training_runs_and_logs(tmp_path, capsys):
@@ -286,8 +283,9 @@ def test_seeds_cut_after_a_checkpoint_resume_from_it_as_one_run_does(tmp_path, c
         main(["train", *one, "--timesteps", steps])
     capsys.readouterr()
     assert _same(_weights(folder / "model.zip"), _weights(single / "model.zip"))
-    assert train_seeds.snapshot(folder, "ppo").keys() >= {"config.json", "checkpoints/ppo_384_steps.zip"}
-    assert "checkpoints/ppo_256_steps.zip" not in train_seeds.snapshot(folder, "ppo")
+    files, steps = train_seeds.snapshot(folder, "ppo")
+    assert steps == 384 and files.keys() >= {"config.json", "checkpoints/ppo_384_steps.zip"}
+    assert "checkpoints/ppo_256_steps.zip" not in files
     for bad in ("4..2", "x..3", "3", "-1..2"):
         with pytest.raises(SystemExit):
             main(["train", "--seeds", bad, "--out", str(tmp_path / "bad")])
